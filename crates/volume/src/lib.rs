@@ -1,0 +1,34 @@
+//! `flyover-volume`: CT volumes in physical space, NIfTI input/output, and lumen segmentation.
+//!
+//! Consumes: a CT scan (a NIfTI file, or a [`Volume`] built in memory, e.g. by `flyover-phantom`).
+//! Produces: [`Volume<T>`] (voxels plus [`Geometry`], mm, LPS) and [`LumenMask`] (the air lumen grown from a
+//! seed, with its [`LumenStats`]), which the centerline and mesh stages take.
+//!
+//! ```
+//! use flyover_volume::{segment, Geometry, SegmentParams, Volume};
+//! use glam::DVec3;
+//!
+//! // A 10 mm cube of air sealed inside soft tissue, inside air: the outside air touches the border,
+//! // so automatic seeding picks the sealed cube.
+//! let geometry = Geometry::axis_aligned(DVec3::ZERO, DVec3::splat(0.5))?;
+//! let scan = Volume::from_fn([40, 40, 40], geometry, |[i, j, k]| {
+//!     let body = [i, j, k].iter().all(|&x| (4..36).contains(&x));
+//!     let cavity = [i, j, k].iter().all(|&x| (10..30).contains(&x));
+//!     if body && !cavity { 40i16 } else { -1000 }
+//! })?;
+//! let lumen = segment(&scan, &SegmentParams::default())?;
+//! assert_eq!(lumen.stats().voxels, 20 * 20 * 20);
+//! assert!((lumen.stats().volume_ml - 1.0).abs() < 1e-9);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod geometry;
+mod label;
+mod segment;
+mod volume;
+
+pub use geometry::{Geometry, GeometryError};
+pub use segment::{
+    AirComponent, Connectivity, IndexBox, LumenMask, LumenStats, Seed, SegmentError, SegmentParams, segment,
+};
+pub use volume::{ShapeError, Volume};

@@ -1,0 +1,421 @@
+//! Lumen segmentation by seeded region growing, and the `LumenMask` artifact it produces.
+//!
+//! Region growing from a seed with the criterion "HU below the threshold" and a fixed voxel connectivity
+//! grows exactly the connected component of the thresholded volume that holds the seed. We therefore label
+//! all air components once (run-length union–find, see `label`), which gives the seed's component, every
+//! other component's size for the report, and the automatic seed in one pass.
+
+use glam::DVec3;
+use serde::Serialize;
+
+use crate::label::{self, ComponentExtent, Components, RunGrid};
+use crate::{Geometry, Volume};
+
+/// Which neighbours of a voxel count as touching.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[non_exhaustive]
+pub enum Connectivity {
+    /// Faces only: the strictest, and what keeps two loops of colon apart through a one-voxel wall.
+    #[default]
+    Six,
+    /// Faces and edges.
+    Eighteen,
+    /// Faces, edges and corners.
+    TwentySix,
+}
+
+impl Connectivity {
+    /// The connectivity to use for the background when this one is used for the foreground, so that a hole
+    /// and its enclosing object cannot leak through each other (digital topology's 6/26 and 18/6 pairs).
+    fn dual(self) -> Self {
+        match self {
+            Connectivity::Six => Connectivity::TwentySix,
+            Connectivity::Eighteen | Connectivity::TwentySix => Connectivity::Six,
+        }
+    }
+}
+
+/// Where region growing starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Seed {
+    /// The largest air component that touches no face of the volume (the air outside the body does).
+    #[default]
+    Auto,
+    /// A voxel index `(i, j, k)`.
+    Voxel([usize; 3]),
+    /// A physical point, mm, LPS.
+    Physical(DVec3),
+}
+
+/// Parameters of [`segment`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SegmentParams {
+    /// A voxel is air when its value is strictly below this, HU.
+    pub threshold_hu: f64,
+    /// Voxel connectivity of the grown region.
+    pub connectivity: Connectivity,
+    /// Where to grow from.
+    pub seed: Seed,
+    /// Enclosed non-air pockets of at most this many voxels become lumen (0: no filling).
+    pub max_hole_voxels: u64,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        Self { threshold_hu: -800.0, connectivity: Connectivity::Six, seed: Seed::Auto, max_hole_voxels: 0 }
+    }
+}
+
+/// Why a lumen could not be segmented.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SegmentError {
+    /// The seed is not inside the grid.
+    #[error("seed {seed} lies outside the volume of {dims:?} voxels (i, j, k)")]
+    SeedOutsideVolume {
+        /// The seed as given, in words.
+        seed: String,
+        /// Grid dimensions.
+        dims: [usize; 3],
+    },
+    /// The seed voxel is not air.
+    #[error("seed voxel {voxel:?} is {value_hu} HU, not air (air is below {threshold_hu} HU)")]
+    SeedNotAir {
+        /// Seed voxel `(i, j, k)`.
+        voxel: [usize; 3],
+        /// Its value.
+        value_hu: f64,
+        /// The threshold in force.
+        threshold_hu: f64,
+    },
+    /// Automatic seeding found no air enclosed by the body.
+    #[error(
+        "no air component inside the body below {threshold_hu} HU ({air_voxels} air voxels, all in \
+         {border_components} component(s) touching the volume border); give a seed or check the threshold"
+    )]
+    NoAirComponent {
+        /// The threshold in force.
+        threshold_hu: f64,
+        /// Air voxels found in all.
+        air_voxels: u64,
+        /// How many components touch the border.
+        border_components: usize,
+    },
+    /// A mask handed in has no foreground voxel.
+    #[error("mask is empty: no non-zero voxel")]
+    EmptyMask,
+}
+
+/// Inclusive index bounds `(i, j, k)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct IndexBox {
+    /// Smallest index on each axis.
+    pub min: [usize; 3],
+    /// Largest index on each axis.
+    pub max: [usize; 3],
+}
+
+impl IndexBox {
+    /// Axis-aligned physical bounds (mm) of the voxel centres at the box's eight corners.
+    pub fn physical_bounds(&self, geometry: &Geometry) -> ([f64; 3], [f64; 3]) {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for corner in 0..8 {
+            let pick = |a: usize| if corner >> a & 1 == 0 { self.min[a] } else { self.max[a] } as f64;
+            let p = geometry.index_to_physical(DVec3::new(pick(0), pick(1), pick(2)));
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        (lo.to_array(), hi.to_array())
+    }
+}
+
+/// One connected air component (or mask component).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AirComponent {
+    /// Voxel count.
+    pub voxels: u64,
+    /// Volume, millilitres.
+    pub volume_ml: f64,
+    /// Index bounds.
+    pub bbox: IndexBox,
+    /// Whether it reaches a face of the volume (the air around the body does).
+    pub touches_border: bool,
+}
+
+/// Figures about a lumen mask.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LumenStats {
+    /// Lumen voxels.
+    pub voxels: u64,
+    /// Lumen volume, millilitres.
+    pub volume_ml: f64,
+    /// Index bounds of the lumen.
+    pub bbox: IndexBox,
+    /// Physical bounds of the lumen voxel centres, mm (min, max).
+    pub bbox_mm: ([f64; 3], [f64; 3]),
+    /// Every connected component found, largest first (air components for [`segment`], mask components for
+    /// [`LumenMask::from_mask`]).
+    pub components: Vec<AirComponent>,
+    /// Which of `components` the lumen grew from (before hole filling).
+    pub chosen: usize,
+    /// Voxels added by hole filling.
+    pub filled_voxels: u64,
+}
+
+/// The segmented lumen: a 0/1 mask on the scan's grid, one connected component, never empty.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LumenMask {
+    mask: Volume<u8>,
+    stats: LumenStats,
+}
+
+impl LumenMask {
+    /// Takes a mask from elsewhere (non-zero = lumen, e.g. a colon label map) and keeps its largest
+    /// component; the others are listed in [`LumenStats::components`] so callers can say what was dropped.
+    pub fn from_mask<T: Clone + PartialEq + Default + Sync>(
+        mask: &Volume<T>,
+        connectivity: Connectivity,
+    ) -> Result<Self, SegmentError> {
+        let zero = T::default();
+        let grid = RunGrid::scan(mask.dims(), mask.as_slice(), |v| *v != zero);
+        let comps = label::components(&grid, connectivity);
+        if comps.extents.is_empty() {
+            return Err(SegmentError::EmptyMask);
+        }
+        Ok(Self::build(mask.geometry(), &grid, &comps, 0, connectivity, 0))
+    }
+
+    /// The mask, 1 inside the lumen and 0 elsewhere, on the scan's grid.
+    pub fn mask(&self) -> &Volume<u8> {
+        &self.mask
+    }
+
+    /// Figures about it.
+    pub fn stats(&self) -> &LumenStats {
+        &self.stats
+    }
+
+    /// Paints component `chosen` into a fresh mask, optionally fills its small holes, and gathers stats.
+    fn build(
+        geometry: &Geometry,
+        grid: &RunGrid,
+        comps: &Components,
+        chosen: usize,
+        connectivity: Connectivity,
+        max_hole_voxels: u64,
+    ) -> Self {
+        let mut mask = paint(geometry, grid, comps, chosen);
+        let filled_voxels =
+            if max_hole_voxels > 0 { fill_holes(&mut mask, connectivity, max_hole_voxels) } else { 0 };
+        let ml_per_voxel = geometry.voxel_volume_mm3() / 1000.0;
+        let extent = &comps.extents[chosen];
+        let bbox = IndexBox { min: extent.min, max: extent.max };
+        let voxels = extent.voxels + filled_voxels;
+        let stats = LumenStats {
+            voxels,
+            volume_ml: voxels as f64 * ml_per_voxel,
+            bbox,
+            bbox_mm: bbox.physical_bounds(geometry),
+            components: comps.extents.iter().map(|e| to_component(e, grid.dims, ml_per_voxel)).collect(),
+            chosen,
+            filled_voxels,
+        };
+        Self { mask, stats }
+    }
+}
+
+fn to_component(e: &ComponentExtent, dims: [usize; 3], ml_per_voxel: f64) -> AirComponent {
+    AirComponent {
+        voxels: e.voxels,
+        volume_ml: e.voxels as f64 * ml_per_voxel,
+        bbox: IndexBox { min: e.min, max: e.max },
+        touches_border: e.touches_border(dims),
+    }
+}
+
+/// A 0/1 mask holding the runs of one component.
+fn paint(geometry: &Geometry, grid: &RunGrid, comps: &Components, label: usize) -> Volume<u8> {
+    use rayon::prelude::*;
+    let [ni, nj, nk] = grid.dims;
+    let mut voxels = vec![0u8; ni * nj * nk];
+    voxels.par_chunks_mut(ni * nj).enumerate().for_each(|(k, slice)| {
+        for j in 0..nj {
+            for r in grid.row(j, k) {
+                if comps.run_label[r] as usize == label {
+                    let run = grid.runs[r];
+                    slice[j * ni + run.start as usize..j * ni + run.end as usize].fill(1);
+                }
+            }
+        }
+    });
+    Volume::from_vec(grid.dims, voxels, *geometry).expect("painted mask has the grid's shape")
+}
+
+/// Fills enclosed background pockets of at most `max_voxels`; returns how many voxels it filled.
+fn fill_holes(mask: &mut Volume<u8>, connectivity: Connectivity, max_voxels: u64) -> u64 {
+    let dims = mask.dims();
+    let background = RunGrid::scan(dims, mask.as_slice(), |&v| v == 0);
+    let comps = label::components(&background, connectivity.dual());
+    let is_hole: Vec<bool> =
+        comps.extents.iter().map(|e| !e.touches_border(dims) && e.voxels <= max_voxels).collect();
+    let ni = dims[0];
+    let voxels = mask.as_slice_mut();
+    let mut filled = 0;
+    for (r, run) in background.runs.iter().enumerate() {
+        if is_hole[comps.run_label[r] as usize] {
+            let row = background.row_start.partition_point(|&s| s <= r) - 1;
+            let offset = row * ni;
+            voxels[offset + run.start as usize..offset + run.end as usize].fill(1);
+            filled += u64::from(run.end - run.start);
+        }
+    }
+    filled
+}
+
+/// Segments the air lumen of a CT scan by seeded region growing.
+pub fn segment<T: Copy + Into<f64> + Sync>(
+    scan: &Volume<T>,
+    params: &SegmentParams,
+) -> Result<LumenMask, SegmentError> {
+    let threshold = params.threshold_hu;
+    let grid = RunGrid::scan(scan.dims(), scan.as_slice(), |&v| v.into() < threshold);
+    let comps = label::components(&grid, params.connectivity);
+    let chosen = match params.seed {
+        Seed::Auto => largest_enclosed(&grid, &comps, threshold)?,
+        Seed::Voxel(v) => seeded_component(scan, &grid, &comps, v, threshold, || format!("voxel {v:?}"))?,
+        Seed::Physical(p) => {
+            let describe = || format!("({:.1}, {:.1}, {:.1}) mm", p.x, p.y, p.z);
+            let voxel = scan
+                .physical_to_voxel(p)
+                .ok_or_else(|| SegmentError::SeedOutsideVolume { seed: describe(), dims: scan.dims() })?;
+            seeded_component(scan, &grid, &comps, voxel, threshold, describe)?
+        }
+    };
+    Ok(LumenMask::build(scan.geometry(), &grid, &comps, chosen, params.connectivity, params.max_hole_voxels))
+}
+
+fn largest_enclosed(grid: &RunGrid, comps: &Components, threshold_hu: f64) -> Result<usize, SegmentError> {
+    // Extents are sorted largest first, so the first enclosed one is the largest.
+    comps.extents.iter().position(|e| !e.touches_border(grid.dims)).ok_or(SegmentError::NoAirComponent {
+        threshold_hu,
+        air_voxels: grid.voxel_count(),
+        border_components: comps.extents.len(),
+    })
+}
+
+fn seeded_component<T: Copy + Into<f64>>(
+    scan: &Volume<T>,
+    grid: &RunGrid,
+    comps: &Components,
+    [i, j, k]: [usize; 3],
+    threshold_hu: f64,
+    describe: impl Fn() -> String,
+) -> Result<usize, SegmentError> {
+    let Some(&value) = scan.get([i, j, k]) else {
+        return Err(SegmentError::SeedOutsideVolume { seed: describe(), dims: scan.dims() });
+    };
+    let row = grid.row(j, k);
+    let runs = &grid.runs[row.clone()];
+    let at = runs.partition_point(|r| r.end as usize <= i);
+    match runs.get(at) {
+        Some(r) if r.start as usize <= i => Ok(comps.run_label[row.start + at] as usize),
+        _ => Err(SegmentError::SeedNotAir { voxel: [i, j, k], value_hu: value.into(), threshold_hu }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 20³ block of tissue (40 HU) in air, holding two sealed air boxes of different size, with a
+    /// one-voxel tissue speck inside the larger one.
+    fn body() -> Volume<i16> {
+        let g = Geometry::axis_aligned(DVec3::new(-10.0, -10.0, -10.0), DVec3::new(1.0, 1.0, 2.0)).unwrap();
+        Volume::from_fn([20, 20, 20], g, |[i, j, k]| {
+            let inside = |lo: usize, hi: usize| {
+                (lo..hi).contains(&i) && (lo..hi).contains(&j) && (lo..hi).contains(&k)
+            };
+            let in_body = (2..18).contains(&i) && (2..18).contains(&j) && (2..18).contains(&k);
+            if [i, j, k] == [8, 8, 8] {
+                40
+            } else if inside(4, 12) || (i == 15 && j == 15 && k == 15) {
+                -1000
+            } else if in_body {
+                40
+            } else {
+                -1000
+            }
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn auto_seed_takes_largest_enclosed_air() {
+        let lumen = segment(&body(), &SegmentParams::default()).unwrap();
+        let s = lumen.stats();
+        assert_eq!(s.voxels, 8 * 8 * 8 - 1);
+        assert_eq!(s.bbox, IndexBox { min: [4; 3], max: [11; 3] });
+        assert!((s.volume_ml - 511.0 * 2.0 / 1000.0).abs() < 1e-12);
+        // Outside air, the lumen, the one-voxel pocket.
+        assert_eq!(s.components.len(), 3);
+        assert!(s.components[0].touches_border);
+        assert_eq!(s.chosen, 1);
+        assert_eq!(s.components[2].voxels, 1);
+        assert_eq!(lumen.mask().get([8, 8, 8]), Some(&0));
+        assert_eq!(lumen.mask().get([5, 5, 5]), Some(&1));
+        assert_eq!(lumen.mask().geometry(), body().geometry());
+    }
+
+    #[test]
+    fn hole_filling_closes_the_speck_only() {
+        let params = SegmentParams { max_hole_voxels: 4, ..SegmentParams::default() };
+        let lumen = segment(&body(), &params).unwrap();
+        assert_eq!(lumen.stats().filled_voxels, 1);
+        assert_eq!(lumen.stats().voxels, 512);
+        assert_eq!(lumen.mask().get([8, 8, 8]), Some(&1));
+    }
+
+    #[test]
+    fn seeds_in_voxels_and_millimetres() {
+        let p = SegmentParams { seed: Seed::Voxel([15, 15, 15]), ..SegmentParams::default() };
+        assert_eq!(segment(&body(), &p).unwrap().stats().voxels, 1);
+        let mm = body().voxel_to_physical([6, 6, 6]);
+        let p = SegmentParams { seed: Seed::Physical(mm), ..SegmentParams::default() };
+        assert_eq!(segment(&body(), &p).unwrap().stats().voxels, 511);
+    }
+
+    #[test]
+    fn bad_seeds_and_airless_scans_are_named() {
+        let p = SegmentParams { seed: Seed::Voxel([20, 0, 0]), ..SegmentParams::default() };
+        assert!(matches!(segment(&body(), &p), Err(SegmentError::SeedOutsideVolume { .. })));
+        let p = SegmentParams { seed: Seed::Physical(DVec3::splat(500.0)), ..SegmentParams::default() };
+        let e = segment(&body(), &p).unwrap_err();
+        assert!(e.to_string().contains("500.0"), "{e}");
+        let p = SegmentParams { seed: Seed::Voxel([3, 3, 3]), ..SegmentParams::default() };
+        let e = segment(&body(), &p).unwrap_err();
+        assert_eq!(e, SegmentError::SeedNotAir { voxel: [3, 3, 3], value_hu: 40.0, threshold_hu: -800.0 });
+        let solid = body().map(|_| 40i16);
+        assert!(matches!(
+            segment(&solid, &SegmentParams::default()),
+            Err(SegmentError::NoAirComponent { .. })
+        ));
+        let open = body().map(|&v| if v < 0 { -1000i16 } else { 40 }).map(|&v| v.min(-1000));
+        assert!(matches!(
+            segment(&open, &SegmentParams::default()),
+            Err(SegmentError::NoAirComponent { .. })
+        ));
+    }
+
+    #[test]
+    fn from_mask_keeps_largest_and_lists_the_rest() {
+        let air = body().map(|&v| u8::from(v < 0));
+        let m = LumenMask::from_mask(&air, Connectivity::Six).unwrap();
+        assert_eq!(m.stats().components.len(), 3);
+        assert_eq!(m.stats().voxels, m.stats().components[0].voxels);
+        assert!(matches!(
+            LumenMask::from_mask(&air.map(|_| 0u8), Connectivity::Six),
+            Err(SegmentError::EmptyMask)
+        ));
+    }
+}

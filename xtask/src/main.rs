@@ -1,0 +1,2 @@
+//! xtask: the developer task runner (`cargo xtask …`).
+fn main() {}
