@@ -127,6 +127,7 @@ impl From<Geometry> for RawGeometry {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

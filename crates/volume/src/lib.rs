@@ -24,11 +24,20 @@
 
 mod geometry;
 mod label;
+mod nifti;
 mod segment;
+mod summary;
 mod volume;
+mod voxel;
 
 pub use geometry::{Geometry, GeometryError};
+pub use nifti::{
+    GZIP_LEVEL, MAX_VOXELS, NiftiError, NiftiTransform, ReadLimits, read_nifti, read_nifti_from,
+    read_nifti_with, write_nifti, write_nifti_to,
+};
 pub use segment::{
     AirComponent, Connectivity, IndexBox, LumenMask, LumenStats, Seed, SegmentError, SegmentParams, segment,
 };
+pub use summary::{fnv1a64, geometry_summary, summary};
 pub use volume::{ShapeError, Volume};
+pub use voxel::Voxel;

@@ -325,6 +325,7 @@ fn seeded_component<T: Copy + Into<f64>>(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -135,7 +135,7 @@ impl<T: Clone> Volume<T> {
         let ijk = self.geometry.physical_to_index(p).round();
         let dims = self.dims();
         let inside = (0..3).all(|a| ijk[a] >= 0.0 && ijk[a] < dims[a] as f64);
-        inside.then(|| [ijk.x as usize, ijk.y as usize, ijk.z as usize])
+        inside.then_some([ijk.x as usize, ijk.y as usize, ijk.z as usize])
     }
 
     /// A new volume on the same grid, one voxel at a time.
@@ -158,6 +158,7 @@ impl<T: Clone> Volume<T> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use glam::DMat3;

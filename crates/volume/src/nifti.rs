@@ -1,0 +1,932 @@
+//! NIfTI-1 single-file (`.nii`, `.nii.gz`) reading and writing of [`Volume`]s, with their geometry.
+//!
+//! # What is read
+//! Single-file NIfTI-1 (magic `n+1`), either byte order (told apart by `sizeof_hdr` = 348), gzip or not
+//! (told apart by the gzip magic bytes, whatever the file is called). Datatypes uint8, int8, int16,
+//! uint16, int32, uint32, float32 and float64, converted to the requested [`Voxel`] type by
+//! [`Voxel::from_f64`] after `scl_slope`/`scl_inter` (applied when the slope is finite and non-zero, the
+//! HU rescale of CT converted from DICOM). 3D only: `dim[0]` = 3, or 4 with `dim[4]` = 1.
+//!
+//! # Geometry
+//! NIfTI world coordinates are RAS; [`Geometry`] is LPS, so x and y are negated. The transform is chosen
+//! as ITK 5 (and so 3D Slicer) chooses it, so that a mask we write over a scan opens aligned there:
+//! - the sform, when `sform_code` > 0 and its 3×3 part is a rotation or reflection times a scale; spacing
+//!   is the column norms and direction the normalised columns (ITK takes spacing from `pixdim` even
+//!   here; in a consistent file the two agree, and the norms are what the sform really maps). When a
+//!   valid qform exists too and the two disagree, the sform wins only when `sform_code` is 1 (scanner
+//!   anatomical); otherwise the qform does, as in ITK;
+//! - else the qform (`qform_code` > 0): quaternion `b, c, d` with `a` implied, `qfac` from `pixdim[0]`,
+//!   spacing `pixdim[1..=3]`, offset `qoffset_*`;
+//! - with neither code set: spacing `pixdim[1..=3]`, origin 0, and the index axes taken as the LPS axes
+//!   (identity direction), which is what ITK 5 does for a `.nii` without transforms. (The NIfTI-1
+//!   "method 1" text would call them RAS; nibabel uses yet another default. Such files carry no real
+//!   position, so prefer ones with an sform or qform.)
+//!
+//! A sheared sform is never orthogonalised: the qform is used if valid, else reading fails with
+//! [`NiftiError::Geometry`]. Lengths in metres or micrometres (`xyzt_units`) are converted to mm.
+//!
+//! # Hostile input
+//! Every problem is a [`NiftiError`] naming the input. Nothing is allocated from the header's word alone:
+//! the voxel count is capped by [`ReadLimits`]; an uncompressed file's length is checked before the
+//! voxel buffer is allocated; gzip data are decompressed in chunks into a buffer that grows with what
+//! actually arrives, so a lying header costs at most twice the real data, and a stream that is longer
+//! than the header says is rejected rather than decompressed to the end.
+//!
+//! # Writing
+//! Little endian, `vox_offset` 352, sform and qform both set (codes 1, scanner anatomical) from the same
+//! geometry, a reflection carried by `qfac` = -1, `xyzt_units` mm. Files are written to a temporary file
+//! in the destination folder and renamed into place, so a crash never leaves half a file under the name.
+//! `.gz` paths are gzipped at level [`GZIP_LEVEL`].
+
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use flate2::Compression;
+use flate2::bufread::MultiGzDecoder;
+use flate2::write::GzEncoder;
+use glam::{DMat3, DQuat, DVec3};
+
+use crate::{Geometry, GeometryError, Volume, Voxel};
+
+/// The default cap on the voxel count of a file to read: 2³¹, 4 GiB as `i16`, several times a clinical
+/// CT colonography scan. Raise [`ReadLimits::max_voxels`] to read bigger files.
+pub const MAX_VOXELS: u64 = 1 << 31;
+
+/// Deflate level for `.nii.gz` output. Measured on a 105 M-voxel int16 CT-like volume with flate2's
+/// default backend (miniz_oxide): level 2 compresses as fast as level 1 but 18% smaller (38% of the
+/// raw size), while level 3 takes 2.7× as long for 6% less and the default 6 takes 15×.
+pub const GZIP_LEVEL: u32 = 2;
+
+/// Size of a NIfTI-1 header, and the value of its first field.
+const HEADER_BYTES: usize = 348;
+/// Where written voxel data start: the header plus the 4-byte extension flag (all zero: no extensions).
+const WRITTEN_VOX_OFFSET: usize = 352;
+const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
+/// Data are converted this many bytes at a time: large enough to amortise calls, small enough to stay in
+/// cache, and a multiple of every voxel size so a chunk never splits a voxel.
+const CHUNK_BYTES: usize = 1 << 20;
+/// `sform_code`/`qform_code` value "scanner anatomical": what we write, and the one sform code ITK
+/// prefers over a disagreeing qform.
+const XFORM_SCANNER_ANAT: i16 = 1;
+/// How far a valid sform and qform may differ (mm, and direction cosines) and still count as the same.
+const SAME_TRANSFORM_TOLERANCE: f64 = 1e-4;
+/// NIfTI-1 `xyzt_units` spatial codes.
+const UNITS_METER: u8 = 1;
+const UNITS_MICRON: u8 = 3;
+const UNITS_MM: u8 = 2;
+
+/// Header field offsets (bytes) from the NIfTI-1 specification, `nifti1.h`.
+mod offset {
+    pub(super) const SIZEOF_HDR: usize = 0;
+    pub(super) const DIM: usize = 40;
+    pub(super) const DATATYPE: usize = 70;
+    pub(super) const BITPIX: usize = 72;
+    pub(super) const PIXDIM: usize = 76;
+    pub(super) const VOX_OFFSET: usize = 108;
+    pub(super) const SCL_SLOPE: usize = 112;
+    pub(super) const SCL_INTER: usize = 116;
+    pub(super) const XYZT_UNITS: usize = 123;
+    pub(super) const DESCRIP: usize = 148;
+    pub(super) const QFORM_CODE: usize = 252;
+    pub(super) const SFORM_CODE: usize = 254;
+    pub(super) const QUATERN_B: usize = 256;
+    pub(super) const QOFFSET_X: usize = 268;
+    pub(super) const SROW_X: usize = 280;
+    pub(super) const MAGIC: usize = 344;
+}
+
+/// Caps on what a file may ask the reader to allocate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// Largest voxel count accepted; [`MAX_VOXELS`] by default.
+    pub max_voxels: u64,
+}
+
+impl Default for ReadLimits {
+    fn default() -> Self {
+        Self { max_voxels: MAX_VOXELS }
+    }
+}
+
+/// Which header transform a geometry came from, for error messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum NiftiTransform {
+    /// `srow_*`, with no valid qform to fall back on.
+    Sform,
+    /// Quaternion, `qoffset_*` and `pixdim`.
+    Qform,
+    /// `pixdim` alone (no sform or qform code set).
+    Pixdim,
+}
+
+impl std::fmt::Display for NiftiTransform {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            NiftiTransform::Sform => "sform (and there is no valid qform to fall back on)",
+            NiftiTransform::Qform => "qform",
+            NiftiTransform::Pixdim => "pixdim (the file sets neither sform nor qform)",
+        })
+    }
+}
+
+/// Why a NIfTI file could not be read or written. Every message starts with the file (or stream) name.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum NiftiError {
+    /// Opening, reading, writing or renaming failed.
+    #[error("{name}: {source}")]
+    Io {
+        /// The file or stream.
+        name: String,
+        /// What the operating system said.
+        source: io::Error,
+    },
+    /// The file starts like gzip but does not decompress.
+    #[error("{name}: corrupt gzip data: {source}")]
+    CorruptGzip {
+        /// The file or stream.
+        name: String,
+        /// What the decompressor said.
+        source: io::Error,
+    },
+    /// Fewer bytes than a NIfTI-1 header.
+    #[error("{name}: truncated header: {found} bytes, a NIfTI-1 header has 348")]
+    TruncatedHeader {
+        /// The file or stream.
+        name: String,
+        /// Bytes present.
+        found: usize,
+    },
+    /// `sizeof_hdr` is not 348 in either byte order: not NIfTI-1.
+    #[error(
+        "{name}: sizeof_hdr is {found}, not 348 in either byte order (NIfTI-2, with 540, is not supported)"
+    )]
+    BadHeaderSize {
+        /// The file or stream.
+        name: String,
+        /// `sizeof_hdr` read little endian.
+        found: i32,
+    },
+    /// The magic is not `n+1`.
+    #[error(
+        "{name}: magic is \"{found}\", not \"n+1\": only single-file NIfTI-1 is read (no .hdr/.img pairs)"
+    )]
+    BadMagic {
+        /// The file or stream.
+        name: String,
+        /// The four magic bytes, escaped.
+        found: String,
+    },
+    /// Not a 3D volume.
+    #[error("{name}: dim is {dim:?}: only 3D volumes are read (dim[0] = 3, or 4 with dim[4] = 1)")]
+    NotThreeDimensional {
+        /// The file or stream.
+        name: String,
+        /// The header's `dim` array.
+        dim: [i16; 8],
+    },
+    /// A spatial dimension is zero or negative. (NIfTI-1 stores dimensions as `i16`, so none exceeds
+    /// 32767 and no upper bound per axis is needed.)
+    #[error("{name}: dim[{axis}] is {value}, but every axis needs at least one voxel")]
+    BadDimension {
+        /// The file or stream.
+        name: String,
+        /// Index into `dim` (1, 2 or 3).
+        axis: usize,
+        /// The value found.
+        value: i16,
+    },
+    /// More voxels than [`ReadLimits::max_voxels`].
+    #[error("{name}: {voxels} voxels exceed the limit of {limit} (raise ReadLimits::max_voxels to read it)")]
+    TooManyVoxels {
+        /// The file or stream.
+        name: String,
+        /// Voxels the header describes.
+        voxels: u64,
+        /// The limit in force.
+        limit: u64,
+    },
+    /// A datatype we do not read.
+    #[error(
+        "{name}: datatype {code} is not supported (uint8, int8, int16, uint16, int32, uint32, float32 and \
+         float64 are)"
+    )]
+    UnsupportedDatatype {
+        /// The file or stream.
+        name: String,
+        /// The header's `datatype` code.
+        code: i16,
+    },
+    /// `vox_offset` is not a whole byte offset at or after the header.
+    #[error("{name}: vox_offset {found} is not a whole number of bytes at or after the 348-byte header")]
+    BadVoxOffset {
+        /// The file or stream.
+        name: String,
+        /// The header's `vox_offset`.
+        found: f32,
+    },
+    /// `vox_offset` points past the end of the (decompressed) file.
+    #[error("{name}: vox_offset {vox_offset} lies beyond the end of the data ({length} bytes)")]
+    VoxOffsetBeyondEnd {
+        /// The file or stream.
+        name: String,
+        /// Where the header says the voxels start.
+        vox_offset: u64,
+        /// Bytes present (decompressed).
+        length: u64,
+    },
+    /// The voxel data end early.
+    #[error(
+        "{name}: voxel data truncated: the header describes {expected_bytes} bytes, only {found_bytes} follow"
+    )]
+    TruncatedData {
+        /// The file or stream.
+        name: String,
+        /// Bytes the header describes.
+        expected_bytes: u64,
+        /// Bytes present after `vox_offset` (decompressed).
+        found_bytes: u64,
+    },
+    /// Data continue past what the header describes, so the header's dimensions or datatype are wrong.
+    #[error("{name}: data continue past the {expected_bytes} voxel bytes the header describes (wrong dim?)")]
+    TrailingData {
+        /// The file or stream.
+        name: String,
+        /// Bytes the header describes.
+        expected_bytes: u64,
+    },
+    /// The chosen transform does not give a valid [`Geometry`] (bad spacing, shear, NaN).
+    #[error("{name}: the {transform} does not give a valid geometry: {source}")]
+    Geometry {
+        /// The file or stream.
+        name: String,
+        /// Which transform was used.
+        transform: NiftiTransform,
+        /// What is wrong with it.
+        source: GeometryError,
+    },
+    /// The volume cannot be written: NIfTI-1 dimensions are `i16`.
+    #[error("{name}: dimensions {dims:?} exceed NIfTI-1's limit of 32767 voxels per axis")]
+    TooLargeForNifti {
+        /// The file or stream.
+        name: String,
+        /// The volume's dimensions `(i, j, k)`.
+        dims: [usize; 3],
+    },
+}
+
+/// Reads a `.nii` or `.nii.gz` file into voxels of type `T`, with the default [`ReadLimits`].
+pub fn read_nifti<T: Voxel>(path: &Path) -> Result<Volume<T>, NiftiError> {
+    read_nifti_with(path, &ReadLimits::default())
+}
+
+/// Reads a `.nii` or `.nii.gz` file into voxels of type `T`, under the given limits.
+///
+/// The file is streamed (not read whole first), through the same code as [`read_nifti_from`].
+pub fn read_nifti_with<T: Voxel>(path: &Path, limits: &ReadLimits) -> Result<Volume<T>, NiftiError> {
+    let name = path.display().to_string();
+    let io_error = |source| NiftiError::Io { name: name.clone(), source };
+    let file = File::open(path).map_err(io_error)?;
+    let length = file.metadata().map_err(io_error)?.len();
+    read_source(BufReader::with_capacity(CHUNK_BYTES, file), length, &name, limits)
+}
+
+/// Reads NIfTI bytes held in memory (gzipped or not); `name` labels errors. Fuzz-friendly: any input
+/// gives a volume or a [`NiftiError`], never a panic, and allocations stay within `limits`.
+pub fn read_nifti_from<T: Voxel>(
+    bytes: &[u8],
+    name: &str,
+    limits: &ReadLimits,
+) -> Result<Volume<T>, NiftiError> {
+    read_source(bytes, bytes.len() as u64, name, limits)
+}
+
+/// Writes `vol` to `path` atomically, gzipped when the path ends in `.gz`.
+pub fn write_nifti<T: Voxel>(vol: &Volume<T>, path: &Path) -> Result<(), NiftiError> {
+    let name = path.display().to_string();
+    let header = encode_header(vol, &name)?;
+    let gzip = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("gz"));
+    write_atomically(path, |out| {
+        if gzip {
+            let mut encoder = GzEncoder::new(out, Compression::new(GZIP_LEVEL));
+            write_body(&mut encoder, &header, vol.as_slice())?;
+            encoder.finish()?;
+            Ok(())
+        } else {
+            write_body(out, &header, vol.as_slice())
+        }
+    })
+    .map_err(|source| NiftiError::Io { name, source })
+}
+
+/// Writes `vol` as uncompressed `.nii` bytes to `out` (wrap it in a gzip encoder for `.nii.gz`).
+pub fn write_nifti_to<T: Voxel>(vol: &Volume<T>, mut out: impl Write) -> Result<(), NiftiError> {
+    let name = "output stream";
+    let header = encode_header(vol, name)?;
+    write_body(&mut out, &header, vol.as_slice())
+        .and_then(|()| out.flush())
+        .map_err(|source| NiftiError::Io { name: name.to_owned(), source })
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Reading
+
+/// Sniffs gzip by its magic bytes, then reads either the decompressed or the plain stream.
+fn read_source<T: Voxel>(
+    mut reader: impl BufRead,
+    plain_length: u64,
+    name: &str,
+    limits: &ReadLimits,
+) -> Result<Volume<T>, NiftiError> {
+    let head = reader.fill_buf().map_err(|source| NiftiError::Io { name: name.to_owned(), source })?;
+    if head.starts_with(&GZIP_MAGIC) {
+        read_stream(Input { reader: MultiGzDecoder::new(reader), name, compressed: true }, None, limits)
+    } else {
+        read_stream(Input { reader, name, compressed: false }, Some(plain_length), limits)
+    }
+}
+
+/// Header, geometry, then voxels; `plain_length` is the stream's length when it is known up front.
+fn read_stream<T: Voxel>(
+    mut input: Input<'_, impl Read>,
+    plain_length: Option<u64>,
+    limits: &ReadLimits,
+) -> Result<Volume<T>, NiftiError> {
+    let name = input.name;
+    let mut raw = [0u8; HEADER_BYTES];
+    let found = input.read_up_to(&mut raw)?;
+    if found < HEADER_BYTES {
+        return Err(NiftiError::TruncatedHeader { name: name.to_owned(), found });
+    }
+    let header = Header::parse(&raw, name, limits)?;
+    // Geometry before data: a bad header should not cost reading a few hundred megabytes first.
+    let geometry = header.geometry(name)?;
+    if let Some(length) = plain_length {
+        check_plain_length(length, header.vox_offset, header.data_bytes(), name)?;
+    }
+    let gap = header.vox_offset - HEADER_BYTES as u64;
+    let skipped = input.skip(gap)?;
+    if skipped < gap {
+        let length = HEADER_BYTES as u64 + skipped;
+        return Err(NiftiError::VoxOffsetBeyondEnd {
+            name: name.to_owned(),
+            vox_offset: header.vox_offset,
+            length,
+        });
+    }
+    let voxels = read_voxels(&mut input, &header, plain_length.is_some())?;
+    // Also makes the gzip decoder check its CRC and length trailer.
+    if input.read_up_to(&mut [0u8; 1])? > 0 {
+        return Err(NiftiError::TrailingData { name: name.to_owned(), expected_bytes: header.data_bytes() });
+    }
+    Ok(Volume::from_vec(header.dims, voxels, geometry).expect("the reader decodes exactly dims voxels"))
+}
+
+/// An uncompressed file must hold exactly the header, the gap up to `vox_offset` and the voxels.
+fn check_plain_length(length: u64, vox_offset: u64, data_bytes: u64, name: &str) -> Result<(), NiftiError> {
+    let name = name.to_owned();
+    let Some(found_bytes) = length.checked_sub(vox_offset) else {
+        return Err(NiftiError::VoxOffsetBeyondEnd { name, vox_offset, length });
+    };
+    if found_bytes < data_bytes {
+        return Err(NiftiError::TruncatedData { name, expected_bytes: data_bytes, found_bytes });
+    }
+    if found_bytes > data_bytes {
+        return Err(NiftiError::TrailingData { name, expected_bytes: data_bytes });
+    }
+    Ok(())
+}
+
+/// Reads and converts the voxels chunk by chunk. When the length is not known (gzip), the output grows
+/// with the data that actually arrive instead of trusting the header's count.
+fn read_voxels<T: Voxel>(
+    input: &mut Input<'_, impl Read>,
+    header: &Header,
+    length_known: bool,
+) -> Result<Vec<T>, NiftiError> {
+    let total = header.voxel_count;
+    let size = header.datatype.bytes();
+    let mut voxels = Vec::with_capacity(if length_known { total } else { 0 });
+    let mut chunk = vec![0u8; CHUNK_BYTES.min(total * size)];
+    while voxels.len() < total {
+        let wanted = ((total - voxels.len()) * size).min(CHUNK_BYTES);
+        let bytes = &mut chunk[..wanted];
+        let got = input.read_up_to(bytes)?;
+        if got < wanted {
+            let found_bytes = (voxels.len() * size + got) as u64;
+            let name = input.name.to_owned();
+            return Err(NiftiError::TruncatedData { name, expected_bytes: header.data_bytes(), found_bytes });
+        }
+        reserve_doubling(&mut voxels, wanted / size, total);
+        header.decode_into(bytes, &mut voxels);
+    }
+    Ok(voxels)
+}
+
+/// Makes room for `incoming` more elements by at least doubling, never past `total`, so growing costs
+/// O(n) copies and the final capacity is exactly `total`.
+fn reserve_doubling<T>(voxels: &mut Vec<T>, incoming: usize, total: usize) {
+    if voxels.capacity() - voxels.len() < incoming {
+        let extra = voxels.len().max(incoming).min(total - voxels.len());
+        voxels.reserve_exact(extra);
+    }
+}
+
+/// A byte source plus what is needed to turn its failures into [`NiftiError`]s.
+struct Input<'a, R> {
+    reader: R,
+    name: &'a str,
+    /// Errors from a gzip decoder mean corrupt data, not a failing disk.
+    compressed: bool,
+}
+
+impl<R: Read> Input<'_, R> {
+    fn error(&self, source: io::Error) -> NiftiError {
+        let name = self.name.to_owned();
+        let corrupt = matches!(
+            source.kind(),
+            io::ErrorKind::InvalidData | io::ErrorKind::InvalidInput | io::ErrorKind::UnexpectedEof
+        );
+        if self.compressed && corrupt {
+            NiftiError::CorruptGzip { name, source }
+        } else {
+            NiftiError::Io { name, source }
+        }
+    }
+
+    /// Fills `buf` as far as the stream goes; the count is short only at the end of the stream.
+    fn read_up_to(&mut self, buf: &mut [u8]) -> Result<usize, NiftiError> {
+        let mut filled = 0;
+        while filled < buf.len() {
+            match self.reader.read(&mut buf[filled..]) {
+                Ok(0) => break,
+                Ok(n) => filled += n,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(self.error(e)),
+            }
+        }
+        Ok(filled)
+    }
+
+    /// Discards up to `n` bytes without buffering them; returns how many there were.
+    fn skip(&mut self, n: u64) -> Result<u64, NiftiError> {
+        let result = io::copy(&mut (&mut self.reader).take(n), &mut io::sink());
+        result.map_err(|e| self.error(e))
+    }
+}
+
+/// The header fields we use, parsed and checked.
+struct Header {
+    dims: [usize; 3],
+    voxel_count: usize,
+    datatype: DataType,
+    big_endian: bool,
+    vox_offset: u64,
+    scaling: Scaling,
+    qform_code: i16,
+    sform_code: i16,
+    /// `pixdim[0..=3]`: qfac, then the spacings.
+    pixdim: [f64; 4],
+    /// Quaternion `b, c, d`.
+    quatern: DVec3,
+    qoffset: DVec3,
+    srow: [[f64; 4]; 3],
+    /// Millimetres per header length unit.
+    mm_per_unit: f64,
+}
+
+impl Header {
+    fn parse(raw: &[u8; HEADER_BYTES], name: &str, limits: &ReadLimits) -> Result<Self, NiftiError> {
+        let fields = Fields { raw, big_endian: is_big_endian(raw, name)? };
+        let magic = &raw[offset::MAGIC..offset::MAGIC + 4];
+        if magic != b"n+1\0" {
+            return Err(NiftiError::BadMagic {
+                name: name.to_owned(),
+                found: magic.escape_ascii().to_string(),
+            });
+        }
+        let dim: [i16; 8] = std::array::from_fn(|a| fields.i16(offset::DIM + 2 * a));
+        let dims = spatial_dims(&dim, name)?;
+        let voxel_count = checked_voxel_count(dims, name, limits)?;
+        let code = fields.i16(offset::DATATYPE);
+        let datatype = DataType::from_code(code)
+            .ok_or_else(|| NiftiError::UnsupportedDatatype { name: name.to_owned(), code })?;
+        let f64_at = |at| f64::from(fields.f32(at));
+        let vec3_at = |at| DVec3::new(f64_at(at), f64_at(at + 4), f64_at(at + 8));
+        Ok(Self {
+            dims,
+            voxel_count,
+            datatype,
+            big_endian: fields.big_endian,
+            vox_offset: parse_vox_offset(fields.f32(offset::VOX_OFFSET), name)?,
+            scaling: Scaling::new(fields.f32(offset::SCL_SLOPE), fields.f32(offset::SCL_INTER)),
+            qform_code: fields.i16(offset::QFORM_CODE),
+            sform_code: fields.i16(offset::SFORM_CODE),
+            pixdim: std::array::from_fn(|a| f64_at(offset::PIXDIM + 4 * a)),
+            quatern: vec3_at(offset::QUATERN_B),
+            qoffset: vec3_at(offset::QOFFSET_X),
+            srow: std::array::from_fn(|r| std::array::from_fn(|c| f64_at(offset::SROW_X + 16 * r + 4 * c))),
+            mm_per_unit: mm_per_unit(raw[offset::XYZT_UNITS]),
+        })
+    }
+
+    fn data_bytes(&self) -> u64 {
+        (self.voxel_count * self.datatype.bytes()) as u64
+    }
+
+    /// Converts one chunk of raw voxel bytes (a whole number of voxels) and appends the voxels to `out`.
+    fn decode_into<T: Voxel>(&self, bytes: &mut [u8], out: &mut Vec<T>) {
+        let size = self.datatype.bytes();
+        if self.big_endian && size > 1 {
+            // Swapping in place lets one little-endian decoder serve both byte orders.
+            bytes.chunks_exact_mut(size).for_each(<[u8]>::reverse);
+        }
+        let s = self.scaling;
+        if matches!(s, Scaling::Identity) && T::DATATYPE == self.datatype.code() {
+            // Stored as T, unscaled: no conversion, so no rounding to pay for.
+            out.extend(bytes.chunks_exact(size).map(T::read_le));
+            return;
+        }
+        match self.datatype {
+            DataType::U8 => extend(bytes, s, out, |b: [u8; 1]| f64::from(b[0])),
+            DataType::I8 => extend(bytes, s, out, |b| f64::from(i8::from_le_bytes(b))),
+            DataType::I16 => extend(bytes, s, out, |b| f64::from(i16::from_le_bytes(b))),
+            DataType::U16 => extend(bytes, s, out, |b| f64::from(u16::from_le_bytes(b))),
+            DataType::I32 => extend(bytes, s, out, |b| f64::from(i32::from_le_bytes(b))),
+            DataType::U32 => extend(bytes, s, out, |b| f64::from(u32::from_le_bytes(b))),
+            DataType::F32 => extend(bytes, s, out, |b| f64::from(f32::from_le_bytes(b))),
+            DataType::F64 => extend(bytes, s, out, f64::from_le_bytes),
+        }
+    }
+
+    /// The geometry, from the transform ITK would pick (see the module documentation).
+    fn geometry(&self, name: &str) -> Result<Geometry, NiftiError> {
+        let failed =
+            |transform| move |source| NiftiError::Geometry { name: name.to_owned(), transform, source };
+        let sform = (self.sform_code > 0).then(|| self.sform_geometry());
+        let qform = (self.qform_code > 0).then(|| self.qform_geometry());
+        match (sform, qform) {
+            (Some(Ok(s)), Some(Ok(q)))
+                if self.sform_code != XFORM_SCANNER_ANAT && !same_placement(&s, &q) =>
+            {
+                Ok(q)
+            }
+            (Some(Ok(s)), _) => Ok(s),
+            (Some(Err(_)), Some(Ok(q))) => Ok(q),
+            (Some(Err(e)), _) => Err(failed(NiftiTransform::Sform)(e)),
+            (None, Some(q)) => q.map_err(failed(NiftiTransform::Qform)),
+            (None, None) => self.pixdim_geometry().map_err(failed(NiftiTransform::Pixdim)),
+        }
+    }
+
+    /// Spacing = column norms of the sform's 3×3 part, direction = its normalised columns.
+    fn sform_geometry(&self) -> Result<Geometry, GeometryError> {
+        let column = |c: usize| DVec3::new(self.srow[0][c], self.srow[1][c], self.srow[2][c]);
+        let axes = [column(0), column(1), column(2)];
+        let spacing = DVec3::from(axes.map(DVec3::length));
+        // A zero column divides to NaN here, but `Geometry::new` rejects its zero spacing first.
+        let direction = DMat3::from_cols(axes[0] / spacing.x, axes[1] / spacing.y, axes[2] / spacing.z);
+        self.lps_geometry(column(3), spacing, direction)
+    }
+
+    /// NIfTI-1 "method 2": rotation from the quaternion, `qfac` flips the k axis.
+    fn qform_geometry(&self) -> Result<Geometry, GeometryError> {
+        let rotation = quaternion_rotation(self.quatern);
+        // pixdim[0] should be ±1; like nifti1_io, anything not negative (including 0) means +1.
+        let qfac = if self.pixdim[0] < 0.0 { -1.0 } else { 1.0 };
+        let direction = DMat3::from_cols(rotation.x_axis, rotation.y_axis, rotation.z_axis * qfac);
+        let spacing = DVec3::new(self.pixdim[1], self.pixdim[2], self.pixdim[3]);
+        self.lps_geometry(self.qoffset, spacing, direction)
+    }
+
+    /// No transform in the file: ITK 5's choice, index axes along LPS from the origin.
+    fn pixdim_geometry(&self) -> Result<Geometry, GeometryError> {
+        let spacing = DVec3::new(self.pixdim[1], self.pixdim[2], self.pixdim[3]);
+        Geometry::new(DVec3::ZERO, spacing * self.mm_per_unit, DMat3::IDENTITY)
+    }
+
+    /// A geometry from RAS origin and direction and a spacing in header units.
+    fn lps_geometry(
+        &self,
+        origin: DVec3,
+        spacing: DVec3,
+        direction: DMat3,
+    ) -> Result<Geometry, GeometryError> {
+        Geometry::new(ras_lps(origin) * self.mm_per_unit, spacing * self.mm_per_unit, RAS_LPS * direction)
+    }
+}
+
+/// Negating x and y maps RAS to LPS and back.
+const RAS_LPS: DMat3 = DMat3::from_diagonal(DVec3::new(-1.0, -1.0, 1.0));
+
+fn ras_lps(p: DVec3) -> DVec3 {
+    RAS_LPS * p
+}
+
+/// Whether a valid sform and qform place the grid the same way, as ITK judges before preferring one.
+fn same_placement(a: &Geometry, b: &Geometry) -> bool {
+    let close = |x: DVec3, y: DVec3| (x - y).abs().max_element() <= SAME_TRANSFORM_TOLERANCE;
+    close(a.origin(), b.origin())
+        && close(a.spacing(), b.spacing())
+        && a.direction().abs_diff_eq(b.direction(), SAME_TRANSFORM_TOLERANCE)
+}
+
+/// Rotation matrix of the unit quaternion `(a, b, c, d)` whose `a ≥ 0` is implied by `b, c, d`.
+///
+/// Written out (not via glam) because hostile `b, c, d` must give a matrix `Geometry::new` rejects, never
+/// an assertion.
+fn quaternion_rotation(bcd: DVec3) -> DMat3 {
+    let sum = bcd.length_squared();
+    // As nifti1_io: when b, c, d (nearly) fill the unit sphere, a is 0 and they are renormalised.
+    let (a, DVec3 { x: b, y: c, z: d }) =
+        if 1.0 - sum < 1e-7 { (0.0, bcd / sum.sqrt()) } else { ((1.0 - sum).sqrt(), bcd) };
+    DMat3::from_cols(
+        DVec3::new(a * a + b * b - c * c - d * d, 2.0 * (b * c + a * d), 2.0 * (b * d - a * c)),
+        DVec3::new(2.0 * (b * c - a * d), a * a + c * c - b * b - d * d, 2.0 * (c * d + a * b)),
+        DVec3::new(2.0 * (b * d + a * c), 2.0 * (c * d - a * b), a * a + d * d - c * c - b * b),
+    )
+}
+
+/// Millimetres per length unit of `xyzt_units`; unknown (0) is taken as mm, as ITK and nibabel do.
+fn mm_per_unit(xyzt_units: u8) -> f64 {
+    match xyzt_units & 0x07 {
+        UNITS_METER => 1000.0,
+        UNITS_MICRON => 0.001,
+        _ => 1.0,
+    }
+}
+
+/// Reads header fields in the file's byte order.
+struct Fields<'a> {
+    raw: &'a [u8; HEADER_BYTES],
+    big_endian: bool,
+}
+
+impl Fields<'_> {
+    fn bytes<const N: usize>(&self, at: usize) -> [u8; N] {
+        let mut b: [u8; N] = self.raw[at..at + N].try_into().expect("field offsets lie inside the header");
+        if self.big_endian {
+            b.reverse();
+        }
+        b
+    }
+    fn i16(&self, at: usize) -> i16 {
+        i16::from_le_bytes(self.bytes(at))
+    }
+    fn f32(&self, at: usize) -> f32 {
+        f32::from_le_bytes(self.bytes(at))
+    }
+}
+
+/// The byte order is whichever makes `sizeof_hdr` read 348.
+fn is_big_endian(raw: &[u8; HEADER_BYTES], name: &str) -> Result<bool, NiftiError> {
+    let field: [u8; 4] = raw[..4].try_into().expect("the header is longer than 4 bytes");
+    let expected = HEADER_BYTES as i32;
+    match (i32::from_le_bytes(field), i32::from_be_bytes(field)) {
+        (le, _) if le == expected => Ok(false),
+        (_, be) if be == expected => Ok(true),
+        (found, _) => Err(NiftiError::BadHeaderSize { name: name.to_owned(), found }),
+    }
+}
+
+fn spatial_dims(dim: &[i16; 8], name: &str) -> Result<[usize; 3], NiftiError> {
+    if !(dim[0] == 3 || (dim[0] == 4 && dim[4] == 1)) {
+        return Err(NiftiError::NotThreeDimensional { name: name.to_owned(), dim: *dim });
+    }
+    let mut dims = [0; 3];
+    for (axis, n) in dims.iter_mut().enumerate() {
+        let value = dim[axis + 1];
+        *n = usize::try_from(value).ok().filter(|&n| n > 0).ok_or_else(|| NiftiError::BadDimension {
+            name: name.to_owned(),
+            axis: axis + 1,
+            value,
+        })?;
+    }
+    Ok(dims)
+}
+
+/// The voxel count, refused above the limit or where the byte count would not fit in memory.
+fn checked_voxel_count(dims: [usize; 3], name: &str, limits: &ReadLimits) -> Result<usize, NiftiError> {
+    let voxels = dims.iter().map(|&n| n as u64).product::<u64>();
+    let too_many = || NiftiError::TooManyVoxels { name: name.to_owned(), voxels, limit: limits.max_voxels };
+    if voxels > limits.max_voxels {
+        return Err(too_many());
+    }
+    // Eight bytes per voxel at most; beyond `usize` (32-bit targets) the buffer could not exist.
+    voxels.checked_mul(8).and_then(|b| usize::try_from(b).ok()).ok_or_else(too_many)?;
+    usize::try_from(voxels).map_err(|_| too_many())
+}
+
+fn parse_vox_offset(found: f32, name: &str) -> Result<u64, NiftiError> {
+    if found.is_finite() && found >= HEADER_BYTES as f32 && found.fract() == 0.0 {
+        Ok(found as u64)
+    } else {
+        Err(NiftiError::BadVoxOffset { name: name.to_owned(), found })
+    }
+}
+
+/// The datatypes we read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum DataType {
+    U8,
+    I8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl DataType {
+    /// From the NIfTI-1 `datatype` code. `bitpix` is not consulted: like ITK and nibabel, the datatype
+    /// alone decides the voxel size.
+    fn from_code(code: i16) -> Option<Self> {
+        use DataType::*;
+        [U8, I8, I16, U16, I32, U32, F32, F64].into_iter().find(|d| d.code() == code)
+    }
+
+    /// The NIfTI-1 `datatype` code.
+    fn code(self) -> i16 {
+        match self {
+            DataType::U8 => 2,
+            DataType::I8 => 256,
+            DataType::I16 => 4,
+            DataType::U16 => 512,
+            DataType::I32 => 8,
+            DataType::U32 => 768,
+            DataType::F32 => 16,
+            DataType::F64 => 64,
+        }
+    }
+
+    fn bytes(self) -> usize {
+        match self {
+            DataType::U8 | DataType::I8 => 1,
+            DataType::I16 | DataType::U16 => 2,
+            DataType::I32 | DataType::U32 | DataType::F32 => 4,
+            DataType::F64 => 8,
+        }
+    }
+}
+
+/// The stored-to-real value mapping `scl_slope · v + scl_inter`.
+#[derive(Clone, Copy, Debug)]
+enum Scaling {
+    Identity,
+    Linear { slope: f64, inter: f64 },
+}
+
+impl Scaling {
+    /// NIfTI-1: a zero slope means "no scaling"; like nifti1_io we treat a non-finite slope the same way,
+    /// and a non-finite intercept as 0.
+    fn new(slope: f32, inter: f32) -> Self {
+        let inter = if inter.is_finite() { f64::from(inter) } else { 0.0 };
+        match f64::from(slope) {
+            s if s == 0.0 || !s.is_finite() => Scaling::Identity,
+            s if s == 1.0 && inter == 0.0 => Scaling::Identity,
+            slope => Scaling::Linear { slope, inter },
+        }
+    }
+}
+
+/// Appends the voxels of `bytes` (little-endian elements of `N` bytes) to `out`. One pass over exact-size
+/// iterators, so `extend` writes straight into the reserved buffer.
+fn extend<T: Voxel, const N: usize>(
+    bytes: &[u8],
+    scaling: Scaling,
+    out: &mut Vec<T>,
+    raw: impl Fn([u8; N]) -> f64,
+) {
+    let values = bytes.as_chunks::<N>().0.iter().map(|&b| raw(b));
+    match scaling {
+        Scaling::Identity => out.extend(values.map(T::from_f64)),
+        Scaling::Linear { slope, inter } => out.extend(values.map(|v| T::from_f64(v * slope + inter))),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Writing
+
+/// The 352 bytes before the voxels: header plus an all-zero extension flag.
+fn encode_header<T: Voxel>(vol: &Volume<T>, name: &str) -> Result<[u8; WRITTEN_VOX_OFFSET], NiftiError> {
+    let dims = vol.dims();
+    let too_large = || NiftiError::TooLargeForNifti { name: name.to_owned(), dims };
+    let to_i16 = |n: usize| i16::try_from(n).map_err(|_| too_large());
+    let [ni, nj, nk] = [to_i16(dims[0])?, to_i16(dims[1])?, to_i16(dims[2])?];
+
+    let g = vol.geometry();
+    let direction = RAS_LPS * g.direction();
+    let origin = ras_lps(g.origin());
+    // The quaternion can only hold a rotation; a reflection is carried by qfac flipping the k axis.
+    let (qfac, rotation) = if direction.determinant() < 0.0 {
+        (-1.0, DMat3::from_cols(direction.x_axis, direction.y_axis, -direction.z_axis))
+    } else {
+        (1.0, direction)
+    };
+    let q = DQuat::from_mat3(&rotation);
+    // NIfTI implies a = sqrt(1 - b² - c² - d²) ≥ 0; q and -q are the same rotation.
+    let q = if q.w < 0.0 { -q } else { q };
+    let affine = direction * DMat3::from_diagonal(g.spacing());
+    let spacing = g.spacing();
+
+    let mut h = HeaderWriter([0u8; WRITTEN_VOX_OFFSET]);
+    h.i32(offset::SIZEOF_HDR, HEADER_BYTES as i32);
+    for (a, v) in [3, ni, nj, nk, 1, 1, 1, 1].into_iter().enumerate() {
+        h.i16(offset::DIM + 2 * a, v);
+    }
+    h.i16(offset::DATATYPE, T::DATATYPE);
+    h.i16(offset::BITPIX, T::BITPIX);
+    for (a, v) in [qfac, spacing.x, spacing.y, spacing.z, 1.0, 1.0, 1.0, 1.0].into_iter().enumerate() {
+        h.f32(offset::PIXDIM + 4 * a, v);
+    }
+    h.f32(offset::VOX_OFFSET, WRITTEN_VOX_OFFSET as f64);
+    h.f32(offset::SCL_SLOPE, 1.0);
+    h.f32(offset::SCL_INTER, 0.0);
+    h.0[offset::XYZT_UNITS] = UNITS_MM;
+    let descrip = b"flyover-volume";
+    h.0[offset::DESCRIP..offset::DESCRIP + descrip.len()].copy_from_slice(descrip);
+    h.i16(offset::QFORM_CODE, XFORM_SCANNER_ANAT);
+    h.i16(offset::SFORM_CODE, XFORM_SCANNER_ANAT);
+    for (a, v) in [q.x, q.y, q.z, origin.x, origin.y, origin.z].into_iter().enumerate() {
+        h.f32(offset::QUATERN_B + 4 * a, v);
+    }
+    for r in 0..3 {
+        let row = affine.row(r).extend(origin[r]);
+        for c in 0..4 {
+            h.f32(offset::SROW_X + 16 * r + 4 * c, row[c]);
+        }
+    }
+    h.0[offset::MAGIC..offset::MAGIC + 4].copy_from_slice(b"n+1\0");
+    Ok(h.0)
+}
+
+/// Little-endian field writes into the header being built.
+struct HeaderWriter([u8; WRITTEN_VOX_OFFSET]);
+
+impl HeaderWriter {
+    fn i16(&mut self, at: usize, v: i16) {
+        self.0[at..at + 2].copy_from_slice(&v.to_le_bytes());
+    }
+    fn i32(&mut self, at: usize, v: i32) {
+        self.0[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    }
+    /// Header reals are `f32`; geometry is computed in `f64` and rounded once, here.
+    fn f32(&mut self, at: usize, v: f64) {
+        self.0[at..at + 4].copy_from_slice(&(v as f32).to_le_bytes());
+    }
+}
+
+/// Header, then the voxels converted to little-endian bytes a chunk at a time.
+fn write_body<T: Voxel>(out: &mut impl Write, header: &[u8], voxels: &[T]) -> io::Result<()> {
+    out.write_all(header)?;
+    let size = T::BITPIX as usize / 8;
+    let mut buffer = vec![0u8; CHUNK_BYTES.min(voxels.len() * size)];
+    for chunk in voxels.chunks(CHUNK_BYTES / size) {
+        let bytes = &mut buffer[..chunk.len() * size];
+        for (dst, &v) in bytes.chunks_exact_mut(size).zip(chunk) {
+            v.write_le(dst);
+        }
+        out.write_all(bytes)?;
+    }
+    Ok(())
+}
+
+/// Distinguishes temporary files of concurrent writes from one process.
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Runs `body` on a fresh temporary file next to `path`, syncs it, and renames it over `path`; on any
+/// failure the temporary file is removed and `path` is untouched.
+fn write_atomically(
+    path: &Path,
+    body: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
+) -> io::Result<()> {
+    let temp = temp_path(path)?;
+    let file = OpenOptions::new().write(true).create_new(true).open(&temp)?;
+    let written = (|| {
+        let mut out = BufWriter::with_capacity(CHUNK_BYTES, file);
+        body(&mut out)?;
+        let file = out.into_inner().map_err(io::IntoInnerError::into_error)?;
+        // Durable before it is visible: a rename that survives a crash must not point at lost data.
+        file.sync_all()?;
+        fs::rename(&temp, path)
+    })();
+    if written.is_err() {
+        // Best effort: the write error is the one worth reporting, not a failure to clean up after it.
+        let _ = fs::remove_file(&temp);
+    }
+    written
+}
+
+/// `dir/.name.<pid>.<n>.tmp`: same folder (so the rename is atomic), hidden, unique per write.
+fn temp_path(path: &Path) -> io::Result<PathBuf> {
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file to write"))?;
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    let temp_name = format!(".{}.{}.{n}.tmp", file_name.to_string_lossy(), std::process::id());
+    Ok(path.with_file_name(temp_name))
+}
