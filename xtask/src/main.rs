@@ -1,2 +1,99 @@
-//! xtask: the developer task runner (`cargo xtask …`).
-fn main() {}
+//! xtask: the developer task runner (`cargo xtask <task>`); see `cargo xtask help`.
+
+// A command-line tool: printing its results is its job.
+#![allow(clippy::print_stdout)]
+
+mod bench;
+mod golden;
+mod goldens;
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+use flyover_phantom::{PhantomParams, Preset};
+use flyover_pipeline::{Input, StageParams};
+
+const HELP: &str = "\
+cargo xtask <task>
+
+tasks:
+  pipeline [--phantom small|clinical] [--seed N] [--input FILE.nii[.gz]] [--out DIR]
+           run every stage that exists and write DIR (default out/) with report.json
+  golden [--bless]      compare every stage's summary on the phantom presets with fixtures/golden
+                        (--bless rewrites them: only for a change you understand)
+  test                  the test suite: cargo test --workspace, then golden
+  bench [--quick]       per-stage timings on the clinical phantom, side by side with ../shared/peers,
+                        then the criterion benches (skipped with --quick)
+";
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (task, rest) = args.split_first().map(|(t, r)| (t.as_str(), r)).unwrap_or(("help", &[]));
+    match task {
+        "pipeline" => pipeline(rest),
+        "golden" => goldens::check(flag(rest, "--bless")),
+        "test" => test(),
+        "bench" => bench::run(flag(rest, "--quick")),
+        "help" | "--help" | "-h" => {
+            eprint!("{HELP}");
+            Ok(())
+        }
+        other => bail!("unknown task `{other}`\n\n{HELP}"),
+    }
+}
+
+fn flag(args: &[String], name: &str) -> bool {
+    args.iter().any(|a| a == name)
+}
+
+/// The value after `name`, if given.
+fn option<'a>(args: &'a [String], name: &str) -> Result<Option<&'a str>> {
+    match args.iter().position(|a| a == name) {
+        None => Ok(None),
+        Some(at) => match args.get(at + 1) {
+            Some(v) => Ok(Some(v.as_str())),
+            None => bail!("{name} needs a value"),
+        },
+    }
+}
+
+fn parse_preset(name: &str) -> Result<Preset> {
+    match name {
+        "small" => Ok(Preset::Small),
+        "clinical" => Ok(Preset::Clinical),
+        other => bail!("unknown phantom preset `{other}` (small, clinical)"),
+    }
+}
+
+fn pipeline(args: &[String]) -> Result<()> {
+    let input = match option(args, "--input")? {
+        Some(path) => Input::Nifti(PathBuf::from(path)),
+        None => {
+            let preset = parse_preset(option(args, "--phantom")?.unwrap_or("small"))?;
+            let mut params = PhantomParams::preset(preset);
+            if let Some(seed) = option(args, "--seed")? {
+                params = params.with_seed(seed.parse().with_context(|| format!("--seed {seed}"))?);
+            }
+            Input::Phantom(params)
+        }
+    };
+    let out = PathBuf::from(option(args, "--out")?.unwrap_or("out"));
+    let run = flyover_pipeline::run(&input, &StageParams::default(), &out)?;
+    let s = &run.report.stages;
+    eprintln!(
+        "segment: {} voxels, {:.1} mL, {} air components, {:.3} s",
+        s.segment.voxels, s.segment.volume_ml, s.segment.components_total, s.segment.seconds
+    );
+    eprintln!("wrote {}", out.join("report.json").display());
+    Ok(())
+}
+
+fn test() -> Result<()> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(&cargo).args(["test", "--workspace", "--locked"]).status()?;
+    if !status.success() {
+        bail!("cargo test failed");
+    }
+    goldens::check(false)
+}

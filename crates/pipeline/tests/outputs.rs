@@ -1,0 +1,39 @@
+//! End-to-end: the small phantom through every stage, outputs written, read back and checked.
+#![allow(clippy::unwrap_used)]
+
+use flyover_phantom::{PhantomParams, Preset};
+use flyover_pipeline::{Input, StageParams, run};
+
+#[test]
+fn small_phantom_outputs_read_back_aligned() {
+    let dir = std::env::temp_dir().join(format!("flyover-pipeline-test-{}", std::process::id()));
+    let input = Input::Phantom(PhantomParams::preset(Preset::Small));
+    let result = run(&input, &StageParams::default(), &dir).unwrap();
+
+    let mask = flyover_volume::read_nifti::<u8>(&dir.join("mask.nii.gz")).unwrap();
+    assert_eq!(&mask, result.lumen.mask(), "the mask file holds the same voxels on the same grid");
+    let scan = flyover_volume::read_nifti::<i16>(&dir.join("volume.nii.gz")).unwrap();
+    assert_eq!(scan.geometry(), result.source.scan().geometry());
+
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let seg = &report["stages"]["segment"];
+    assert_eq!(seg["voxels"].as_u64(), Some(result.lumen.stats().voxels));
+    assert!(seg["volume_ml"].as_f64().unwrap() > 0.0);
+    assert!(seg["components"].as_array().unwrap().len() >= 2, "lumen and the air around the body");
+    assert_eq!(report["input"]["kind"], "phantom");
+    assert_eq!(report["input"]["preset"], "small");
+
+    let truth = std::fs::read_to_string(dir.join("truth.json")).unwrap();
+    let truth = flyover_phantom::GroundTruth::from_json_str(&truth).unwrap();
+    assert_eq!(&truth, &result.source.phantom().unwrap().truth);
+    assert!(!dir.join("report.tmp").exists(), "no temporary file is left behind");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn missing_scan_is_named_in_the_error() {
+    let input = Input::Nifti("no/such/scan.nii.gz".into());
+    let err = flyover_pipeline::run_stages(&input, &StageParams::default()).err().unwrap();
+    assert!(err.to_string().contains("no/such/scan.nii.gz"), "{err}");
+}

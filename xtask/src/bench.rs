@@ -1,0 +1,144 @@
+//! `cargo xtask bench`: our per-stage times on the clinical phantom beside the peer tools' times on the same
+//! inputs, in the same run, then the criterion benches.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use flyover_phantom::{PhantomParams, Preset};
+use flyover_volume::SegmentParams;
+
+/// Repetitions per measurement; the best is kept, as `peers.py` does.
+const REPEAT: usize = 3;
+
+/// One row of the table.
+struct Row {
+    stage: &'static str,
+    ours_s: f64,
+    throughput: String,
+    peers: Vec<(String, f64)>,
+}
+
+/// Best wall time of `REPEAT` calls.
+fn best_of<T>(mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut best = f64::INFINITY;
+    let mut out = None;
+    for _ in 0..REPEAT {
+        let t = Instant::now();
+        let v = f();
+        best = best.min(t.elapsed().as_secs_f64());
+        out = Some(v);
+    }
+    (best, out.expect("REPEAT > 0"))
+}
+
+pub(crate) fn run(quick: bool) -> Result<()> {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/bench-data");
+    std::fs::create_dir_all(&data)?;
+    let (gen_s, phantom) = best_of(|| flyover_phantom::generate(&PhantomParams::preset(Preset::Clinical)));
+    let phantom = phantom?;
+    let voxels = phantom.scan.len() as f64;
+    eprintln!("clinical phantom: {:?} voxels, generated in {gen_s:.3} s", phantom.scan.dims());
+
+    let (seg_s, lumen) = best_of(|| flyover_volume::segment(&phantom.scan, &SegmentParams::default()));
+    let lumen = lumen?;
+    let volume_path = data.join("volume.nii.gz");
+    let mask_path = data.join("mask.nii.gz");
+    flyover_volume::write_nifti(&phantom.scan, &volume_path)?;
+    flyover_volume::write_nifti(lumen.mask(), &mask_path)?;
+
+    let peers = Peers::find();
+    let mut rows = vec![Row {
+        stage: "segment",
+        ours_s: seg_s,
+        throughput: format!("{:.0} Mvoxel/s", voxels / seg_s / 1e6),
+        peers: peers.run(&["segment", "--volume", path_str(&volume_path)?])?,
+    }];
+    rows.insert(0, Row { stage: "phantom", ours_s: gen_s, throughput: String::new(), peers: Vec::new() });
+    print_table(&rows, peak_memory_mib());
+
+    if !quick {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo).args(["bench", "--workspace"]).status()?;
+        if !status.success() {
+            bail!("cargo bench failed");
+        }
+    }
+    Ok(())
+}
+
+fn path_str(p: &Path) -> Result<&str> {
+    p.to_str().with_context(|| format!("path {} is not UTF-8", p.display()))
+}
+
+fn print_table(rows: &[Row], peak_mib: Option<f64>) {
+    println!("| stage | ours (s) | throughput | peer | peer (s) | ours / peer |");
+    println!("|---|---|---|---|---|---|");
+    for r in rows {
+        if r.peers.is_empty() {
+            println!("| {} | {:.3} | {} | | | |", r.stage, r.ours_s, r.throughput);
+        }
+        for (name, s) in &r.peers {
+            println!(
+                "| {} | {:.3} | {} | {name} | {s:.3} | {:.2} |",
+                r.stage,
+                r.ours_s,
+                r.throughput,
+                r.ours_s / s
+            );
+        }
+    }
+    match peak_mib {
+        Some(m) => println!("\npeak memory (this process): {m:.0} MiB"),
+        None => println!("\npeak memory: not available on this platform"),
+    }
+    println!("machine: {} cores", std::thread::available_parallelism().map_or(0, |n| n.get()));
+}
+
+/// Peak resident memory of this process, from `/proc/self/status` (Linux).
+fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
+/// The peer tools of `../shared/peers`, if their environment can be set up here.
+struct Peers {
+    python: Option<PathBuf>,
+    script: PathBuf,
+}
+
+impl Peers {
+    fn find() -> Self {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/peers");
+        let python = Command::new(root.join("setup"))
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()));
+        if python.is_none() {
+            eprintln!("peers: ../shared/peers/setup did not run; comparing nothing");
+        }
+        Self { python, script: root.join("peers.py") }
+    }
+
+    /// Runs one `peers.py` stage; returns `(peer, seconds)` per tool it reports.
+    fn run(&self, args: &[&str]) -> Result<Vec<(String, f64)>> {
+        let Some(python) = &self.python else { return Ok(Vec::new()) };
+        let out = Command::new(python).arg(&self.script).args(args).output()?;
+        if !out.status.success() {
+            bail!("peers.py {} failed: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
+        }
+        let mut found = Vec::new();
+        for line in String::from_utf8_lossy(&out.stdout).lines() {
+            let v: serde_json::Value =
+                serde_json::from_str(line).with_context(|| format!("peers.py said {line}"))?;
+            if let (Some(peer), Some(s)) = (v["peer"].as_str(), v["seconds"].as_f64()) {
+                found.push((peer.to_string(), s));
+            }
+        }
+        Ok(found)
+    }
+}

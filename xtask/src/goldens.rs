@@ -1,0 +1,61 @@
+//! The golden-file suite: every stage's summary on every phantom preset, against `fixtures/golden/`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use flyover_phantom::{PhantomParams, Preset};
+use flyover_pipeline::{Input, Run, StageParams, run_stages};
+
+use crate::golden;
+
+const PRESETS: [(&str, Preset); 2] = [("small", Preset::Small), ("clinical", Preset::Clinical)];
+
+fn fixtures_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/golden")
+}
+
+/// `(stage, summary)` for every stage that ran.
+fn summaries(run: &Run) -> Vec<(&'static str, String)> {
+    let mut out = Vec::new();
+    if let Some(phantom) = run.source.phantom() {
+        out.push(("phantom", flyover_phantom::summary(phantom)));
+    }
+    out.push(("segment", flyover_volume::summary(&run.lumen)));
+    out
+}
+
+/// Compares (or with `bless`, rewrites) every golden file; fails listing each difference.
+pub(crate) fn check(bless: bool) -> Result<()> {
+    let (mut passed, mut failed) = (0, Vec::new());
+    for (name, preset) in PRESETS {
+        let run = run_stages(&Input::Phantom(PhantomParams::preset(preset)), &StageParams::default())
+            .with_context(|| format!("running the {name} phantom"))?;
+        let dir = fixtures_dir().join(name);
+        for (stage, text) in summaries(&run) {
+            let path = dir.join(format!("{stage}.txt"));
+            if bless {
+                std::fs::create_dir_all(&dir)?;
+                std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
+                eprintln!("blessed {}", path.display());
+                passed += 1;
+                continue;
+            }
+            let outcome = match std::fs::read_to_string(&path) {
+                Ok(expected) => golden::compare(&expected, &text),
+                Err(e) => Err(format!("  cannot read it ({e}); bless with `cargo xtask golden --bless`\n")),
+            };
+            match outcome {
+                Ok(()) => passed += 1,
+                Err(diff) => failed.push(format!("{name}/{stage} ({}):\n{diff}", path.display())),
+            }
+        }
+    }
+    for f in &failed {
+        eprintln!("golden mismatch {f}");
+    }
+    println!("golden: {passed} passed, {} failed", failed.len());
+    if !failed.is_empty() {
+        bail!("{} golden file(s) differ", failed.len());
+    }
+    Ok(())
+}
