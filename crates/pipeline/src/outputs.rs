@@ -2,6 +2,8 @@
 
 use std::path::Path;
 
+use flyover_volume::write_atomically;
+
 use crate::{PipelineError, Run};
 
 /// Writes `volume.nii.gz`, `mask.nii.gz`, `truth.json` (phantoms) and `report.json` into `dir`.

@@ -27,7 +27,12 @@ fn small_phantom_outputs_read_back_aligned() {
     let truth = std::fs::read_to_string(dir.join("truth.json")).unwrap();
     let truth = flyover_phantom::GroundTruth::from_json_str(&truth).unwrap();
     assert_eq!(&truth, &result.source.phantom().unwrap().truth);
-    assert!(!dir.join("report.tmp").exists(), "no temporary file is left behind");
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "no temporary file is left behind: {leftovers:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -22,6 +22,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod atomic;
 mod geometry;
 mod label;
 mod nifti;
@@ -30,6 +31,7 @@ mod summary;
 mod volume;
 mod voxel;
 
+pub use atomic::write_atomically;
 pub use geometry::{Geometry, GeometryError};
 pub use nifti::{
     GZIP_LEVEL, MAX_VOXELS, NiftiError, NiftiTransform, ReadLimits, read_nifti, read_nifti_from,

@@ -38,16 +38,16 @@
 //! in the destination folder and renamed into place, so a crash never leaves half a file under the name.
 //! `.gz` paths are gzipped at level [`GZIP_LEVEL`].
 
-use std::fs::{self, File, OpenOptions};
-use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, Read, Write};
+use std::path::Path;
 
 use flate2::Compression;
 use flate2::bufread::MultiGzDecoder;
 use flate2::write::GzEncoder;
 use glam::{DMat3, DQuat, DVec3};
 
+use crate::atomic::write_atomically;
 use crate::{Geometry, GeometryError, Volume, Voxel};
 
 /// The default cap on the voxel count of a file to read: 2³¹, 4 GiB as `i16`, several times a clinical
@@ -893,40 +893,4 @@ fn write_body<T: Voxel>(out: &mut impl Write, header: &[u8], voxels: &[T]) -> io
         out.write_all(bytes)?;
     }
     Ok(())
-}
-
-/// Distinguishes temporary files of concurrent writes from one process.
-static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Runs `body` on a fresh temporary file next to `path`, syncs it, and renames it over `path`; on any
-/// failure the temporary file is removed and `path` is untouched.
-fn write_atomically(
-    path: &Path,
-    body: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
-) -> io::Result<()> {
-    let temp = temp_path(path)?;
-    let file = OpenOptions::new().write(true).create_new(true).open(&temp)?;
-    let written = (|| {
-        let mut out = BufWriter::with_capacity(CHUNK_BYTES, file);
-        body(&mut out)?;
-        let file = out.into_inner().map_err(io::IntoInnerError::into_error)?;
-        // Durable before it is visible: a rename that survives a crash must not point at lost data.
-        file.sync_all()?;
-        fs::rename(&temp, path)
-    })();
-    if written.is_err() {
-        // Best effort: the write error is the one worth reporting, not a failure to clean up after it.
-        let _ = fs::remove_file(&temp);
-    }
-    written
-}
-
-/// `dir/.name.<pid>.<n>.tmp`: same folder (so the rename is atomic), hidden, unique per write.
-fn temp_path(path: &Path) -> io::Result<PathBuf> {
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file to write"))?;
-    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let temp_name = format!(".{}.{}.{n}.tmp", file_name.to_string_lossy(), std::process::id());
-    Ok(path.with_file_name(temp_name))
 }
