@@ -1,0 +1,233 @@
+//! Figures about a mesh (size, area, enclosed volume, topology) and the golden-file text summary.
+
+use std::fmt::Write as _;
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::SurfaceMesh;
+
+/// Figures about a [`SurfaceMesh`], for `report.json`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MeshStats {
+    /// Vertex count.
+    pub vertices: usize,
+    /// Triangle count.
+    pub triangles: usize,
+    /// Undirected edge count.
+    pub edges: usize,
+    /// Total triangle area, mm².
+    pub area_mm2: f64,
+    /// Volume enclosed by the surface, mm³, by the divergence theorem; positive for a closed lumen surface
+    /// (whose normals point inwards). Only meaningful when `boundary_edges` is zero.
+    pub enclosed_volume_mm3: f64,
+    /// Euler characteristic V − E + F (2 per closed sphere-like component, 0 per torus).
+    pub euler: i64,
+    /// Edges with one triangle: zero for a closed surface.
+    pub boundary_edges: usize,
+    /// Edges with more than two triangles: zero for a manifold.
+    pub nonmanifold_edges: usize,
+    /// Two-triangle edges whose triangles run along them in the same direction (inconsistent winding).
+    pub misoriented_edges: usize,
+    /// Connected components (triangles joined through shared vertices).
+    pub components: usize,
+    /// Axis-aligned bounds of the vertices, mm, LPS.
+    pub bbox_min_mm: [f64; 3],
+    /// See `bbox_min_mm`.
+    pub bbox_max_mm: [f64; 3],
+}
+
+/// How an undirected edge is used by the triangles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct EdgeUse {
+    /// Smaller and larger vertex index.
+    pub(crate) ends: (u32, u32),
+    /// Triangles along the edge.
+    pub(crate) triangles: u32,
+    /// Of those, how many run from the smaller to the larger index.
+    pub(crate) forward: u32,
+}
+
+/// Every undirected edge of the triangles, sorted by its ends.
+pub(crate) fn edge_uses(triangles: &[[u32; 3]]) -> Vec<EdgeUse> {
+    let mut half: Vec<(u32, u32, bool)> = triangles
+        .par_iter()
+        .flat_map_iter(|t| (0..3).map(move |n| (t[n], t[(n + 1) % 3])))
+        .map(|(a, b)| (a.min(b), a.max(b), a < b))
+        .collect();
+    // Sorting values with a total order gives the same result on any number of threads.
+    half.par_sort_unstable();
+    let mut uses: Vec<EdgeUse> = Vec::with_capacity(half.len() / 2 + 1);
+    for (a, b, forward) in half {
+        match uses.last_mut() {
+            Some(u) if u.ends == (a, b) => {
+                u.triangles += 1;
+                u.forward += u32::from(forward);
+            }
+            _ => uses.push(EdgeUse { ends: (a, b), triangles: 1, forward: u32::from(forward) }),
+        }
+    }
+    uses
+}
+
+/// Computes the figures (a sort of all edges: about a tenth of a second per million triangles).
+pub fn stats(mesh: &SurfaceMesh) -> MeshStats {
+    let uses = edge_uses(mesh.triangles());
+    let (lo, hi) = bounds(mesh);
+    let referenced = referenced_vertices(mesh);
+    MeshStats {
+        vertices: mesh.vertex_count(),
+        triangles: mesh.triangle_count(),
+        edges: uses.len(),
+        area_mm2: area(mesh),
+        enclosed_volume_mm3: enclosed_volume(mesh, (lo + hi) / 2.0),
+        euler: referenced as i64 - uses.len() as i64 + mesh.triangle_count() as i64,
+        boundary_edges: uses.iter().filter(|u| u.triangles == 1).count(),
+        nonmanifold_edges: uses.iter().filter(|u| u.triangles > 2).count(),
+        misoriented_edges: uses.iter().filter(|u| u.triangles == 2 && u.forward != 1).count(),
+        components: components(mesh),
+        bbox_min_mm: lo.to_array(),
+        bbox_max_mm: hi.to_array(),
+    }
+}
+
+fn bounds(mesh: &SurfaceMesh) -> (DVec3, DVec3) {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for v in 0..mesh.vertex_count() {
+        let p = mesh.position(v as u32);
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    (lo, hi)
+}
+
+fn referenced_vertices(mesh: &SurfaceMesh) -> usize {
+    let mut used = vec![false; mesh.vertex_count()];
+    for &v in mesh.triangles().iter().flatten() {
+        used[v as usize] = true;
+    }
+    used.iter().filter(|&&u| u).count()
+}
+
+/// Sums in triangle order, in one thread, so the result does not depend on the thread count.
+fn area(mesh: &SurfaceMesh) -> f64 {
+    (0..mesh.triangle_count()).map(|t| mesh.face_area_vector(t).length() / 2.0).sum()
+}
+
+/// Divergence theorem about a reference point near the mesh (which keeps the triple products small and
+/// accurate); the sign is flipped because the normals point into the enclosed lumen.
+fn enclosed_volume(mesh: &SurfaceMesh, reference: DVec3) -> f64 {
+    let signed: f64 = (0..mesh.triangle_count())
+        .map(|t| {
+            let [a, b, c] = mesh.corners(t).map(|p| p - reference);
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum();
+    -signed
+}
+
+/// Union–find over vertices, joined along triangle edges.
+fn components(mesh: &SurfaceMesh) -> usize {
+    let mut parent: Vec<u32> = (0..mesh.vertex_count() as u32).collect();
+    fn root(parent: &mut [u32], mut v: u32) -> u32 {
+        while parent[v as usize] != v {
+            let up = parent[parent[v as usize] as usize];
+            parent[v as usize] = up; // path halving
+            v = up;
+        }
+        v
+    }
+    for t in mesh.triangles() {
+        for n in 1..3 {
+            let (a, b) = (root(&mut parent, t[0]), root(&mut parent, t[n]));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    let mut roots: Vec<u32> = mesh.triangles().iter().map(|t| root(&mut parent, t[0])).collect();
+    roots.sort_unstable();
+    roots.dedup();
+    roots.len()
+}
+
+/// FNV-1a, 64 bits, for hashing integer data into golden files.
+fn fnv1a(bytes: impl Iterator<Item = u8>) -> u64 {
+    bytes.fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// A deterministic `key = value` summary for golden files.
+pub fn summary(mesh: &SurfaceMesh) -> String {
+    let s = stats(mesh);
+    let vec3 = |v: [f64; 3]| format!("[{:.3}, {:.3}, {:.3}]", v[0], v[1], v[2]);
+    let mut out = String::new();
+    let mut line = |key: &str, value: String| {
+        writeln!(out, "{key} = {value}").expect("writing to a String cannot fail");
+    };
+    line("vertices", s.vertices.to_string());
+    line("triangles", s.triangles.to_string());
+    line("edges", s.edges.to_string());
+    line("area_mm2", format!("{:.3}", s.area_mm2));
+    line("enclosed_volume_mm3", format!("{:.3}", s.enclosed_volume_mm3));
+    line("euler", s.euler.to_string());
+    line("boundary_edges", s.boundary_edges.to_string());
+    line("nonmanifold_edges", s.nonmanifold_edges.to_string());
+    line("misoriented_edges", s.misoriented_edges.to_string());
+    line("components", s.components.to_string());
+    line("bbox_min_mm", vec3(s.bbox_min_mm));
+    line("bbox_max_mm", vec3(s.bbox_max_mm));
+    let triangle_bytes = mesh.triangles().iter().flatten().flat_map(|v| v.to_le_bytes());
+    line("triangles_fnv1a", format!("{:016x}", fnv1a(triangle_bytes)));
+    out
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// A unit tetrahedron wound with normals pointing inwards, as the lumen surface is.
+    fn tetra() -> SurfaceMesh {
+        let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let n = vec![[1.0, 0.0, 0.0]; 4];
+        SurfaceMesh::new(p, n, vec![[0, 1, 2], [0, 3, 1], [0, 2, 3], [1, 3, 2]]).unwrap()
+    }
+
+    #[test]
+    fn closed_tetrahedron_figures() {
+        let s = stats(&tetra());
+        assert_eq!((s.vertices, s.edges, s.triangles, s.euler), (4, 6, 4, 2));
+        assert_eq!((s.boundary_edges, s.nonmanifold_edges, s.misoriented_edges, s.components), (0, 0, 0, 1));
+        assert!((s.enclosed_volume_mm3 - 1.0 / 6.0).abs() < 1e-12, "{}", s.enclosed_volume_mm3);
+        let area = 1.5 + 3f64.sqrt() / 2.0;
+        assert!((s.area_mm2 - area).abs() < 1e-6);
+        assert_eq!(s.bbox_max_mm, [1.0; 3]);
+    }
+
+    #[test]
+    fn open_flipped_and_split_meshes_are_counted() {
+        let (p, n, mut t) = tetra().into_parts();
+        t[3] = [1, 2, 3]; // flipped: three edges now run the same way twice
+        let s = stats(&SurfaceMesh::new(p.clone(), n.clone(), t.clone()).unwrap());
+        assert_eq!(s.misoriented_edges, 3);
+        t.pop();
+        let s = stats(&SurfaceMesh::new(p.clone(), n.clone(), t).unwrap());
+        assert_eq!((s.boundary_edges, s.euler), (3, 1));
+        let mut p2 = p.clone();
+        p2.extend(p.iter().map(|q| [q[0] + 5.0, q[1], q[2]]));
+        let tris = tetra().triangles().to_vec();
+        let both: Vec<[u32; 3]> = tris.iter().copied().chain(tris.iter().map(|t| t.map(|v| v + 4))).collect();
+        let s = stats(&SurfaceMesh::new(p2, [n.clone(), n].concat(), both).unwrap());
+        assert_eq!((s.components, s.euler), (2, 4));
+    }
+
+    #[test]
+    fn summary_is_stable_text() {
+        let text = summary(&tetra());
+        assert!(text.starts_with("vertices = 4\ntriangles = 4\n"), "{text}");
+        assert!(text.contains("enclosed_volume_mm3 = 0.167\n"));
+        assert_eq!(text, summary(&tetra()));
+        assert_eq!(text.lines().count(), 13);
+    }
+}
