@@ -10,7 +10,7 @@
 //! Writes to a path go to a temporary file in the same folder, renamed into place when complete, so a
 //! reader never sees half a file.
 
-use std::fs::{self, File};
+use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
@@ -242,7 +242,7 @@ pub fn write_stl_to(mesh: &SurfaceMesh, out: impl Write) -> Result<(), ExportErr
 
 /// Writes `.glb` to `path` atomically.
 pub fn write_glb(mesh: &SurfaceMesh, colors: Option<Colors<'_>>, path: &Path) -> Result<(), ExportError> {
-    write_atomically(path, |f| write_glb_to(mesh, colors, BufWriter::new(f)))
+    write_atomically(path, |f| write_glb_to(mesh, colors, f))
 }
 
 /// Writes OBJ to `path` atomically.
@@ -255,29 +255,22 @@ pub fn write_stl(mesh: &SurfaceMesh, path: &Path) -> Result<(), ExportError> {
     write_atomically(path, |f| write_stl_to(mesh, f))
 }
 
-/// Writes through `write` into a temporary sibling of `path`, then renames it over `path`.
+/// Writes through `write` atomically (see `flyover_volume::write_atomically`), keeping our error kinds.
 fn write_atomically(
     path: &Path,
-    write: impl FnOnce(&mut File) -> Result<(), ExportError>,
+    write: impl FnOnce(&mut BufWriter<File>) -> Result<(), ExportError>,
 ) -> Result<(), ExportError> {
-    let io_err = |source| ExportError::Io { path: path.to_path_buf(), source };
-    let name = path.file_name().ok_or_else(|| io_err(io::Error::other("path names no file")))?;
-    let mut temp_name = name.to_os_string();
-    temp_name.push(format!(".tmp-{}", std::process::id()));
-    let temp = path.with_file_name(temp_name);
-    let result = File::create(&temp).map_err(io_err).and_then(|mut file| {
-        write(&mut file).map_err(|e| match e {
-            ExportError::Stream(source) => io_err(source),
-            other => other,
-        })?;
-        file.sync_all().map_err(io_err)
+    // A failure that is not an I/O error (e.g. a colour count) travels beside the io::Error channel.
+    let mut refused = None;
+    let written = flyover_volume::write_atomically(path, |out| {
+        write(out).map_err(|e| match e {
+            ExportError::Stream(source) => source,
+            other => {
+                let message = other.to_string();
+                refused = Some(other);
+                io::Error::other(message)
+            }
+        })
     });
-    match result.and_then(|()| fs::rename(&temp, path).map_err(io_err)) {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            // Best effort: the write already failed, and a leftover temp file is only clutter.
-            let _ = fs::remove_file(&temp);
-            Err(e)
-        }
-    }
+    written.map_err(|source| refused.take().unwrap_or(ExportError::Io { path: path.to_path_buf(), source }))
 }
