@@ -21,6 +21,9 @@ fn summaries(run: &Run) -> Vec<(&'static str, String)> {
         out.push(("phantom", flyover_phantom::summary(phantom)));
     }
     out.push(("segment", flyover_volume::summary(&run.lumen)));
+    out.push(("distance", flyover_centerline::distance_summary(&run.distance)));
+    out.push(("centerline", flyover_centerline::summary(&run.centerline)));
+    out.push(("mesh", flyover_mesh::summary(&run.mesh)));
     out
 }
 

@@ -85,6 +85,19 @@ fn pipeline(args: &[String]) -> Result<()> {
         "segment: {} voxels, {:.1} mL, {} air components, {:.3} s",
         s.segment.voxels, s.segment.volume_ml, s.segment.components_total, s.segment.seconds
     );
+    let c = &s.centerline;
+    eprintln!("centerline: {} points, {:.1} mm, {:.3} s", c.points, c.length_mm, c.seconds);
+    if let Some(e) = &c.error_vs_truth_mm {
+        eprintln!(
+            "  vs truth: mean {:.2} mm, max {:.2} mm, length ratio {:.4}",
+            e.mean, e.max, e.length_ratio
+        );
+    }
+    let m = &s.mesh;
+    eprintln!(
+        "mesh: {} triangles, {:.0} mm², Euler {}, {} boundary edges, {:.3} s",
+        m.triangles, m.area_mm2, m.euler, m.boundary_edges, m.seconds
+    );
     eprintln!("wrote {}", out.join("report.json").display());
     Ok(())
 }

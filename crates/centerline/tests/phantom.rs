@@ -2,12 +2,10 @@
 //! (`cargo test --release -p flyover-centerline --test phantom -- --ignored --nocapture`).
 #![allow(clippy::unwrap_used)]
 
-use std::ops::RangeInclusive;
-
 use flyover_centerline::{
     CenterlineParams, TruthComparison, distance_field, error_vs_truth, extract_centerline,
 };
-use flyover_phantom::{GroundTruth, PhantomParams, Preset, generate};
+use flyover_phantom::{PhantomParams, Preset, generate};
 use flyover_volume::{SegmentParams, segment};
 use glam::DVec3;
 
@@ -18,19 +16,6 @@ const EXCLUDE_END_MM: f64 = 20.0;
 /// How far around a fold (its mid-plane) and a polyp the radius is not compared, mm beyond their own size:
 /// the inscribed ball shrinks there, while the truth gives the tube's radius.
 const FOLD_MARGIN_MM: f64 = 10.0;
-
-/// True arc ranges near folds and polyps.
-fn near_folds_and_polyps(truth: &GroundTruth) -> Vec<RangeInclusive<f64>> {
-    let folds = truth.folds.iter().map(|f| {
-        let half = f.thickness_mm / 2.0 + FOLD_MARGIN_MM;
-        f.arc_mm - half..=f.arc_mm + half
-    });
-    let polyps = truth.polyps.iter().map(|p| {
-        let half = p.radius_mm + FOLD_MARGIN_MM;
-        p.arc_mm - half..=p.arc_mm + half
-    });
-    folds.chain(polyps).collect()
-}
 
 fn compare(preset: Preset) -> TruthComparison {
     let phantom = generate(&PhantomParams::preset(preset)).unwrap();
@@ -43,7 +28,7 @@ fn compare(preset: Preset) -> TruthComparison {
     // The rectum is the true centerline's first point.
     assert!(centerline.rectum_mm().distance(points[0]) < 5.0, "rectum end at {:?}", centerline.rectum_mm());
     assert!(centerline.caecum_mm().distance(points[points.len() - 1]) < 5.0);
-    let exclusions = near_folds_and_polyps(truth);
+    let exclusions = truth.arcs_near_features(FOLD_MARGIN_MM);
     let e = error_vs_truth(&centerline, &points, &radius, EXCLUDE_END_MM, &exclusions).unwrap();
     eprintln!("{preset:?}: {} points, {:.1} mm; {e:?}", centerline.len(), centerline.length_mm());
     e

@@ -232,6 +232,15 @@ impl GroundTruth {
         self.centerline.last().map_or(0.0, |p| p.arc_mm)
     }
 
+    /// Arc ranges (mm along the true centerline) within `margin_mm` of a fold or a polyp, beyond their own
+    /// half-thickness or radius: where the lumen's inscribed radius departs from the tube's radius, so a
+    /// radius comparison against [`TruthPoint::radius_mm`] should skip them.
+    pub fn arcs_near_features(&self, margin_mm: f64) -> Vec<std::ops::RangeInclusive<f64>> {
+        let folds = self.folds.iter().map(|f| (f.arc_mm, f.thickness_mm / 2.0 + margin_mm));
+        let polyps = self.polyps.iter().map(|p| (p.arc_mm, p.radius_mm + margin_mm));
+        folds.chain(polyps).map(|(arc, half)| arc - half..=arc + half).collect()
+    }
+
     /// Length of the centerline inside one anatomic segment, mm.
     pub fn segment_length_mm(&self, segment: AnatomicSegment) -> f64 {
         self.centerline

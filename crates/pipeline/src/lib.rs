@@ -24,11 +24,15 @@ mod report;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use flyover_centerline::{Centerline, CenterlineParams, DistanceField};
+use flyover_mesh::{MeshParams, SurfaceMesh};
 use flyover_phantom::{Phantom, PhantomParams};
 use flyover_volume::{LumenMask, SegmentParams, Volume};
 
 pub use outputs::write_outputs;
-pub use report::{InputReport, Report, SegmentReport, StageReports};
+pub use report::{
+    CenterlineReport, InputReport, MeshReport, Report, SegmentReport, StageReports, TruthError,
+};
 
 /// What the pipeline runs on.
 #[derive(Clone, Debug)]
@@ -44,6 +48,10 @@ pub enum Input {
 pub struct StageParams {
     /// Lumen segmentation.
     pub segment: SegmentParams,
+    /// Centerline extraction.
+    pub centerline: CenterlineParams,
+    /// Surface extraction.
+    pub mesh: MeshParams,
 }
 
 /// Why the pipeline stopped.
@@ -64,6 +72,12 @@ pub enum PipelineError {
     /// Segmentation failed.
     #[error("segment: {0}")]
     Segment(#[from] flyover_volume::SegmentError),
+    /// The distance field or the centerline failed.
+    #[error("centerline: {0}")]
+    Centerline(#[from] flyover_centerline::CenterlineError),
+    /// The surface could not be extracted.
+    #[error("mesh: {0}")]
+    Mesh(#[from] flyover_mesh::MeshError),
     /// An output could not be written.
     #[error("cannot write {path}: {message}")]
     Output {
@@ -111,6 +125,12 @@ pub struct Run {
     pub source: Source,
     /// The segmented lumen.
     pub lumen: LumenMask,
+    /// Distance to the wall inside the lumen.
+    pub distance: DistanceField,
+    /// The centerline, rectum to caecum.
+    pub centerline: Centerline,
+    /// The lumen surface.
+    pub mesh: SurfaceMesh,
     /// Figures and timings.
     pub report: Report,
 }
@@ -119,11 +139,32 @@ pub struct Run {
 pub fn run_stages(input: &Input, params: &StageParams) -> Result<Run, PipelineError> {
     let source = load(input)?;
     let input_report = InputReport::new(&source);
+    let (lumen, seconds) = timed(|| flyover_volume::segment(source.scan(), &params.segment));
+    let lumen = lumen?;
+    let segment = SegmentReport::new(&lumen, seconds);
+
+    let (distance, distance_s) = timed(|| flyover_centerline::distance_field(&lumen));
+    let distance = distance?;
+    let (centerline, path_s) =
+        timed(|| flyover_centerline::extract_centerline(&distance, &params.centerline));
+    let centerline = centerline?;
+    let truth = source.phantom().map(|p| &p.truth);
+    let centerline_report = CenterlineReport::new(&centerline, truth, distance_s, path_s)?;
+
+    let (mesh, seconds) = timed(|| flyover_mesh::extract_surface(source.scan(), &lumen, &params.mesh));
+    let mesh = mesh?;
+    let mesh_report = MeshReport::new(&mesh, seconds);
+
+    let stages = StageReports { segment, centerline: centerline_report, mesh: mesh_report };
+    let report = Report { input: input_report, stages };
+    Ok(Run { source, lumen, distance, centerline, mesh, report })
+}
+
+/// Runs `f`, returning its result and its wall time in seconds.
+fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
     let started = Instant::now();
-    let lumen = flyover_volume::segment(source.scan(), &params.segment)?;
-    let segment = SegmentReport::new(&lumen, started.elapsed().as_secs_f64());
-    let report = Report { input: input_report, stages: StageReports { segment } };
-    Ok(Run { source, lumen, report })
+    let out = f();
+    (out, started.elapsed().as_secs_f64())
 }
 
 fn load(input: &Input) -> Result<Source, PipelineError> {

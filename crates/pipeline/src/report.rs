@@ -1,9 +1,19 @@
 //! `report.json`: what ran on what, and each stage's figures. Its keys are a public interface.
 
+use flyover_centerline::Centerline;
+use flyover_mesh::SurfaceMesh;
+use flyover_phantom::GroundTruth;
 use flyover_volume::{AirComponent, LumenMask, Volume};
 use serde::Serialize;
 
 use crate::Source;
+
+/// Ends of the centerline left out of the comparison with the truth, mm of true arc: the automatic
+/// endpoints sit at the end caps' centres and the smoothing is one-sided there.
+pub(crate) const TRUTH_EXCLUDED_END_MM: f64 = 20.0;
+
+/// Margin around folds and polyps where the radius is not compared with the tube's, mm.
+pub(crate) const TRUTH_FEATURE_MARGIN_MM: f64 = 10.0;
 
 /// Components listed in full; the rest are only counted (a noisy scan can have thousands of specks).
 const LISTED_COMPONENTS: usize = 50;
@@ -77,6 +87,10 @@ impl InputReport {
 pub struct StageReports {
     /// Lumen segmentation.
     pub segment: SegmentReport,
+    /// Distance field and centerline.
+    pub centerline: CenterlineReport,
+    /// Surface extraction.
+    pub mesh: MeshReport,
 }
 
 /// `stages.segment`.
@@ -105,6 +119,112 @@ impl SegmentReport {
             components: s.components.iter().take(LISTED_COMPONENTS).cloned().collect(),
             components_total: s.components.len(),
             chosen: s.chosen,
+            seconds,
+        }
+    }
+}
+
+/// `stages.centerline`.
+#[derive(Clone, Debug, Serialize)]
+pub struct CenterlineReport {
+    /// Resampled points.
+    pub points: usize,
+    /// Length, mm.
+    pub length_mm: f64,
+    /// Segments of the segment length (1 cm by default).
+    pub segments: u32,
+    /// Distance from the true centerline (phantoms only; ends excluded, see `excluded_end_mm`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_vs_truth_mm: Option<TruthError>,
+    /// Distance field time, s.
+    pub distance_field_seconds: f64,
+    /// Distance field and path together, s.
+    pub seconds: f64,
+}
+
+/// How far a centerline lies from the true one.
+#[derive(Clone, Debug, Serialize)]
+pub struct TruthError {
+    /// Mean distance, mm.
+    pub mean: f64,
+    /// Largest distance, mm.
+    pub max: f64,
+    /// Our length over the true length.
+    pub length_ratio: f64,
+    /// Mean relative error of D(p) against the true radius, away from folds and polyps.
+    pub radius_rel_err_mean: f64,
+    /// True arc left out at each end, mm.
+    pub excluded_end_mm: f64,
+}
+
+impl CenterlineReport {
+    pub(crate) fn new(
+        centerline: &Centerline,
+        truth: Option<&GroundTruth>,
+        distance_field_seconds: f64,
+        path_seconds: f64,
+    ) -> Result<Self, flyover_centerline::CenterlineError> {
+        let error_vs_truth_mm = truth.map(|t| compare_with_truth(centerline, t)).transpose()?;
+        Ok(Self {
+            points: centerline.len(),
+            length_mm: centerline.length_mm(),
+            segments: centerline.segment_count(),
+            error_vs_truth_mm,
+            distance_field_seconds,
+            seconds: distance_field_seconds + path_seconds,
+        })
+    }
+}
+
+fn compare_with_truth(
+    centerline: &Centerline,
+    truth: &GroundTruth,
+) -> Result<TruthError, flyover_centerline::CenterlineError> {
+    let points: Vec<_> = truth.centerline.iter().map(|p| p.position_mm).collect();
+    let radius: Vec<_> = truth.centerline.iter().map(|p| p.radius_mm).collect();
+    let skip = truth.arcs_near_features(TRUTH_FEATURE_MARGIN_MM);
+    let e = flyover_centerline::error_vs_truth(centerline, &points, &radius, TRUTH_EXCLUDED_END_MM, &skip)?;
+    Ok(TruthError {
+        mean: e.mean_mm,
+        max: e.max_mm,
+        length_ratio: e.length_ratio,
+        radius_rel_err_mean: e.radius_rel_err_mean,
+        excluded_end_mm: TRUTH_EXCLUDED_END_MM,
+    })
+}
+
+/// `stages.mesh`.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeshReport {
+    /// Vertices.
+    pub vertices: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Surface area, mm².
+    pub area_mm2: f64,
+    /// Volume enclosed, mm³.
+    pub enclosed_volume_mm3: f64,
+    /// Euler characteristic.
+    pub euler: i64,
+    /// Edges with one triangle (zero for a closed surface).
+    pub boundary_edges: usize,
+    /// Connected pieces.
+    pub components: usize,
+    /// Extraction time, s (the figures above are computed afterwards, outside it).
+    pub seconds: f64,
+}
+
+impl MeshReport {
+    pub(crate) fn new(mesh: &SurfaceMesh, seconds: f64) -> Self {
+        let s = flyover_mesh::stats(mesh);
+        Self {
+            vertices: s.vertices,
+            triangles: s.triangles,
+            area_mm2: s.area_mm2,
+            enclosed_volume_mm3: s.enclosed_volume_mm3,
+            euler: s.euler,
+            boundary_edges: s.boundary_edges,
+            components: s.components,
             seconds,
         }
     }

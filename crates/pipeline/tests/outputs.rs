@@ -24,6 +24,22 @@ fn small_phantom_outputs_read_back_aligned() {
     assert_eq!(report["input"]["kind"], "phantom");
     assert_eq!(report["input"]["preset"], "small");
 
+    let line = &report["stages"]["centerline"];
+    assert_eq!(line["points"].as_u64(), Some(result.centerline.len() as u64));
+    assert!(line["error_vs_truth_mm"]["mean"].as_f64().unwrap() < 1.0, "{line}");
+    let mesh = &report["stages"]["mesh"];
+    assert_eq!(mesh["boundary_edges"].as_u64(), Some(0), "the phantom's lumen surface is closed");
+    assert_eq!(mesh["triangles"].as_u64(), Some(result.mesh.triangle_count() as u64));
+
+    let csv = std::fs::read_to_string(dir.join("centerline.csv")).unwrap();
+    assert_eq!(csv.lines().count(), result.centerline.len() + 1, "a header and one row per point");
+    let markups: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("centerline.mrk.json")).unwrap()).unwrap();
+    assert_eq!(markups["markups"][0]["coordinateSystem"], "LPS");
+    for name in ["colon.glb", "colon.obj", "colon.stl"] {
+        assert!(std::fs::metadata(dir.join(name)).unwrap().len() > 1000, "{name} holds a mesh");
+    }
+
     let truth = std::fs::read_to_string(dir.join("truth.json")).unwrap();
     let truth = flyover_phantom::GroundTruth::from_json_str(&truth).unwrap();
     assert_eq!(&truth, &result.source.phantom().unwrap().truth);
