@@ -6,6 +6,8 @@ use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use flyover_centerline::CenterlineParams;
+use flyover_mesh::MeshParams;
 use flyover_phantom::{PhantomParams, Preset};
 use flyover_volume::SegmentParams;
 
@@ -48,14 +50,45 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     flyover_volume::write_nifti(&phantom.scan, &volume_path)?;
     flyover_volume::write_nifti(lumen.mask(), &mask_path)?;
 
+    let (edt_s, field) = best_of(|| flyover_centerline::distance_field(&lumen));
+    let field = field?;
+    let (path_s, centerline) =
+        best_of(|| flyover_centerline::extract_centerline(&field, &CenterlineParams::default()));
+    let centerline = centerline?;
+    let (mesh_s, mesh) =
+        best_of(|| flyover_mesh::extract_surface(&phantom.scan, &lumen, &MeshParams::default()));
+    let mesh = mesh?;
+    let lumen_voxels = lumen.stats().voxels as f64;
+
     let peers = Peers::find();
-    let mut rows = vec![Row {
-        stage: "segment",
-        ours_s: seg_s,
-        throughput: format!("{:.0} Mvoxel/s", voxels / seg_s / 1e6),
-        peers: peers.run(&["segment", "--volume", path_str(&volume_path)?])?,
-    }];
-    rows.insert(0, Row { stage: "phantom", ours_s: gen_s, throughput: String::new(), peers: Vec::new() });
+    let (volume, mask) = (path_str(&volume_path)?, path_str(&mask_path)?);
+    let rows = vec![
+        Row { stage: "phantom", ours_s: gen_s, throughput: String::new(), peers: Vec::new() },
+        Row {
+            stage: "segment",
+            ours_s: seg_s,
+            throughput: format!("{:.0} Mvoxel/s", voxels / seg_s / 1e6),
+            peers: peers.run(&["segment", "--volume", volume])?,
+        },
+        Row {
+            stage: "distance field",
+            ours_s: edt_s,
+            throughput: format!("{:.0} Mlumen-voxel/s", lumen_voxels / edt_s / 1e6),
+            peers: peers.run(&["edt", "--mask", mask])?,
+        },
+        Row {
+            stage: "centerline (EDT + path)",
+            ours_s: edt_s + path_s,
+            throughput: format!("{} points, {:.0} mm", centerline.len(), centerline.length_mm()),
+            peers: peers.run(&["centerline", "--mask", mask])?,
+        },
+        Row {
+            stage: "marching cubes",
+            ours_s: mesh_s,
+            throughput: format!("{:.1} Mtriangle/s", mesh.triangle_count() as f64 / mesh_s / 1e6),
+            peers: peers.run(&["mc", "--volume", volume, "--mask", mask, "--iso", "-500"])?,
+        },
+    ];
     print_table(&rows, peak_memory_mib());
 
     if !quick {
