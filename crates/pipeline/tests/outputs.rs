@@ -49,6 +49,14 @@ fn small_phantom_outputs_read_back_aligned() {
         .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
         .collect();
     assert!(leftovers.is_empty(), "no temporary file is left behind: {leftovers:?}");
+
+    // The written scan, read back as a user's NIfTI input, gives the same lumen and surface.
+    let again =
+        flyover_pipeline::run_stages(&Input::Nifti(dir.join("volume.nii.gz")), &StageParams::default())
+            .unwrap();
+    assert_eq!(again.lumen.mask(), result.lumen.mask());
+    assert_eq!(again.mesh, result.mesh);
+    assert_eq!(again.report.input.kind, "nifti");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
