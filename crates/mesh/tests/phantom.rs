@@ -49,3 +49,21 @@ fn small_phantom_surface_is_closed_and_holds_the_mask_volume() {
     let analytic = s.enclosed_volume_mm3 / truth_mm3(params.iso_hu);
     assert!((analytic - 1.0).abs() < 0.02, "surface / analytic volume {analytic}");
 }
+
+/// At the paper's 0.74 × 0.74 × 0.75 mm voxels the −500 HU surface and the −800 HU mask lie a fraction of a
+/// voxel apart, so the plain criterion holds: enclosed volume within 2 % of the mask's volume.
+#[test]
+fn clinical_phantom_surface_encloses_the_mask_volume_within_two_percent() {
+    let phantom = generate(&PhantomParams::preset(Preset::Clinical)).unwrap();
+    let lumen = segment(&phantom.scan, &SegmentParams::default()).unwrap();
+    let mesh = extract_surface(&phantom.scan, &lumen, &MeshParams::default()).unwrap();
+    let s = stats(&mesh);
+    assert_eq!(s.boundary_edges, 0);
+    let mask_mm3 = lumen.stats().volume_ml * 1000.0;
+    let ratio = s.enclosed_volume_mm3 / mask_mm3;
+    assert!(
+        (ratio - 1.0).abs() <= 0.02,
+        "enclosed {:.0} mm³ vs mask {mask_mm3:.0} mm³",
+        s.enclosed_volume_mm3
+    );
+}
