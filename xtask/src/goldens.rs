@@ -24,6 +24,11 @@ fn summaries(run: &Run) -> Vec<(&'static str, String)> {
     out.push(("distance", flyover_centerline::distance_summary(&run.distance)));
     out.push(("centerline", flyover_centerline::summary(&run.centerline)));
     out.push(("mesh", flyover_mesh::summary(&run.mesh)));
+    out.push(("rings", flyover_rings::summary(&run.rings)));
+    out.push(("split", flyover_split::summary(&run.halves)));
+    out.push(("camera_flyover", flyover_camera::summary(&run.fly_over)));
+    out.push(("camera_flythrough_antegrade", flyover_camera::summary(&run.fly_through[0])));
+    out.push(("camera_flythrough_retrograde", flyover_camera::summary(&run.fly_through[1])));
     out
 }
 

@@ -24,14 +24,18 @@ mod report;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use flyover_camera::{CameraPath, Direction, FlyOverParams, FlyThroughParams};
 use flyover_centerline::{Centerline, CenterlineParams, DistanceField};
 use flyover_mesh::{MeshParams, SurfaceMesh};
 use flyover_phantom::{Phantom, PhantomParams};
+use flyover_rings::{RingParams, Rings};
+use flyover_split::{Halves, SplitParams};
 use flyover_volume::{LumenMask, SegmentParams, Volume};
 
 pub use outputs::write_outputs;
 pub use report::{
-    CenterlineReport, InputReport, MeshReport, Report, SegmentReport, StageReports, TruthError,
+    CameraReport, CenterlineReport, InputReport, MeshReport, Report, RingsReport, SegmentReport, SplitReport,
+    StageReports, TruthError,
 };
 
 /// What the pipeline runs on.
@@ -52,6 +56,14 @@ pub struct StageParams {
     pub centerline: CenterlineParams,
     /// Surface extraction.
     pub mesh: MeshParams,
+    /// Ring labelling.
+    pub rings: RingParams,
+    /// The split into two halves.
+    pub split: SplitParams,
+    /// Fly-over cameras.
+    pub fly_over: FlyOverParams,
+    /// Fly-through cameras (the direction is set per navigation: both run).
+    pub fly_through: FlyThroughParams,
 }
 
 /// Why the pipeline stopped.
@@ -78,6 +90,15 @@ pub enum PipelineError {
     /// The surface could not be extracted.
     #[error("mesh: {0}")]
     Mesh(#[from] flyover_mesh::MeshError),
+    /// Ring labelling failed.
+    #[error("rings: {0}")]
+    Rings(#[from] flyover_rings::RingsError),
+    /// The split failed.
+    #[error("split: {0}")]
+    Split(#[from] flyover_split::SplitError),
+    /// A camera path could not be built.
+    #[error("camera: {0}")]
+    Camera(#[from] flyover_camera::CameraError),
     /// An output could not be written.
     #[error("cannot write {path}: {message}")]
     Output {
@@ -131,6 +152,14 @@ pub struct Run {
     pub centerline: Centerline,
     /// The lumen surface.
     pub mesh: SurfaceMesh,
+    /// A 1 cm segment label per triangle.
+    pub rings: Rings,
+    /// The two halves.
+    pub halves: Halves,
+    /// Fly-over cameras (both halves).
+    pub fly_over: CameraPath,
+    /// Fly-through cameras, antegrade then retrograde.
+    pub fly_through: [CameraPath; 2],
     /// Figures and timings.
     pub report: Report,
 }
@@ -155,9 +184,41 @@ pub fn run_stages(input: &Input, params: &StageParams) -> Result<Run, PipelineEr
     let mesh = mesh?;
     let mesh_report = MeshReport::new(&mesh, seconds);
 
-    let stages = StageReports { segment, centerline: centerline_report, mesh: mesh_report };
+    let (rings, seconds) =
+        timed(|| flyover_rings::assign_rings(&mesh, &centerline, &distance, &params.rings));
+    let rings = rings?;
+    let rings_report = RingsReport { stats: flyover_rings::stats(&rings), seconds };
+
+    let (halves, seconds) = timed(|| flyover_split::split(&mesh, &centerline, &rings, &params.split));
+    let halves = halves?;
+    let split_report = SplitReport { stats: flyover_split::stats(&halves), seconds };
+
+    let started = Instant::now();
+    let fly_over = flyover_camera::fly_over(&centerline, &halves, &params.fly_over)?;
+    let fly_through = [Direction::Antegrade, Direction::Retrograde].map(|direction| {
+        flyover_camera::fly_through(
+            &centerline,
+            &halves,
+            &FlyThroughParams { direction, ..params.fly_through },
+        )
+    });
+    let [antegrade, retrograde] = fly_through;
+    let fly_through = [antegrade?, retrograde?];
+    let camera_report = CameraReport {
+        navigations: [&fly_over, &fly_through[0], &fly_through[1]].map(flyover_camera::stats).to_vec(),
+        seconds: started.elapsed().as_secs_f64(),
+    };
+
+    let stages = StageReports {
+        segment,
+        centerline: centerline_report,
+        mesh: mesh_report,
+        rings: rings_report,
+        split: split_report,
+        camera: camera_report,
+    };
     let report = Report { input: input_report, stages };
-    Ok(Run { source, lumen, distance, centerline, mesh, report })
+    Ok(Run { source, lumen, distance, centerline, mesh, rings, halves, fly_over, fly_through, report })
 }
 
 /// Runs `f`, returning its result and its wall time in seconds.

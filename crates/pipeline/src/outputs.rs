@@ -7,7 +7,8 @@ use flyover_volume::write_atomically;
 
 use crate::{PipelineError, Run};
 
-/// Writes `volume.nii.gz`, `mask.nii.gz`, `centerline.csv`, `centerline.mrk.json`, `colon.glb`/`.obj`/`.stl`,
+/// Writes `volume.nii.gz`, `mask.nii.gz`, `centerline.csv`, `centerline.mrk.json`, `colon.glb` (rings
+/// coloured), `colon.obj`/`.stl`, `halves.glb`, `cameras.json` (fly-over) and the two fly-through camera files,
 /// `truth.json` (phantoms) and `report.json` into `dir`.
 pub fn write_outputs(run: &Run, dir: &Path) -> Result<(), PipelineError> {
     std::fs::create_dir_all(dir).map_err(|e| output_error(dir, &e))?;
@@ -16,7 +17,12 @@ pub fn write_outputs(run: &Run, dir: &Path) -> Result<(), PipelineError> {
     save(dir, "mask.nii.gz", |p| flyover_volume::write_nifti(run.lumen.mask(), p))?;
     save(dir, "centerline.csv", |p| flyover_centerline::save_csv(&run.centerline, p))?;
     save(dir, "centerline.mrk.json", |p| flyover_centerline::save_markups(&run.centerline, p))?;
-    save(dir, "colon.glb", |p| flyover_mesh::write_glb(&run.mesh, None, p))?;
+    save(dir, "colon.glb", |p| flyover_rings::write_rings_glb(&run.mesh, &run.rings, p))?;
+    save(dir, "halves.glb", |p| flyover_split::write_halves_glb(&run.halves, p))?;
+    save(dir, "cameras.json", |p| flyover_camera::write_cameras_json(&run.fly_over, p))?;
+    let [antegrade, retrograde] = &run.fly_through;
+    save(dir, "cameras_flythrough_antegrade.json", |p| flyover_camera::write_cameras_json(antegrade, p))?;
+    save(dir, "cameras_flythrough_retrograde.json", |p| flyover_camera::write_cameras_json(retrograde, p))?;
     save(dir, "colon.obj", |p| flyover_mesh::write_obj(&run.mesh, p))?;
     save(dir, "colon.stl", |p| flyover_mesh::write_stl(&run.mesh, p))?;
     if let Some(phantom) = run.source.phantom() {

@@ -91,6 +91,41 @@ pub struct StageReports {
     pub centerline: CenterlineReport,
     /// Surface extraction.
     pub mesh: MeshReport,
+    /// Ring labels.
+    pub rings: RingsReport,
+    /// The two halves.
+    pub split: SplitReport,
+    /// Camera paths.
+    pub camera: CameraReport,
+}
+
+/// `stages.rings`: the rings crate's figures plus the time.
+#[derive(Clone, Debug, Serialize)]
+pub struct RingsReport {
+    /// Figures.
+    #[serde(flatten)]
+    pub stats: flyover_rings::RingStats,
+    /// Wall time, s.
+    pub seconds: f64,
+}
+
+/// `stages.split` (`half_areas_mm2`, `max_normal_turn_deg`, ...).
+#[derive(Clone, Debug, Serialize)]
+pub struct SplitReport {
+    /// Figures.
+    #[serde(flatten)]
+    pub stats: flyover_split::SplitStats,
+    /// Wall time, s.
+    pub seconds: f64,
+}
+
+/// `stages.camera`: one entry per navigation (fly-over, fly-through antegrade, retrograde).
+#[derive(Clone, Debug, Serialize)]
+pub struct CameraReport {
+    /// Per navigation.
+    pub navigations: Vec<flyover_camera::CameraStats>,
+    /// Wall time of all three paths, s.
+    pub seconds: f64,
 }
 
 /// `stages.segment`.
