@@ -1,0 +1,161 @@
+//! Primary-ray casting: one ray per pixel centre of a [`View`] against a [`Scene`], in parallel over image
+//! rows, into an [`IdBuffer`] (triangle id, depth and facing per pixel).
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::packet::{Packet, TILE};
+use crate::scene::NO_SLOT;
+use crate::{RenderError, RenderStats, Scene, View};
+
+/// Tile rows per band, the unit of parallel work.
+const BAND_TILES: u32 = 4;
+
+/// The triangle id of a pixel whose ray hits nothing.
+pub const NO_HIT: u32 = u32::MAX;
+
+/// What one pixel's ray hit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// The mesh's triangle id.
+    pub triangle: u32,
+    /// Distance from the camera centre to the hit along the ray, mm (not the distance along `look`).
+    pub depth_mm: f32,
+    /// Whether the lumen side of the triangle (its counter-clockwise side) faces the camera.
+    pub front_facing: bool,
+}
+
+/// Per pixel of one view: the mesh triangle its ray hits first, how far away, and from which side.
+///
+/// Row-major, `y` downwards (pixel `(x, y)` at index `y · width + x`). A miss holds [`NO_HIT`], depth
+/// `f32::INFINITY` and `front_facing = false`; a hit holds a finite depth `> 0`.
+///
+/// Back faces are recorded, not skipped: a ray that reaches the outside of the wall (through an opening of
+/// a split half, or a hole in the mesh) hits it with `front_facing = false`, so whoever counts what is seen
+/// decides whether that counts — the usual rule is that only front-facing hits see the lumen surface.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IdBuffer {
+    width: u32,
+    height: u32,
+    triangles: Vec<u32>,
+    depth_mm: Vec<f32>,
+    front_facing: Vec<bool>,
+}
+
+impl IdBuffer {
+    /// Checks and wraps per-pixel data (see the type's invariants).
+    pub fn new(
+        width: u32,
+        height: u32,
+        triangles: Vec<u32>,
+        depth_mm: Vec<f32>,
+        front_facing: Vec<bool>,
+    ) -> Result<Self, RenderError> {
+        let pixels = width as usize * height as usize;
+        for (field, given) in [
+            ("triangles", triangles.len()),
+            ("depth_mm", depth_mm.len()),
+            ("front_facing", front_facing.len()),
+        ] {
+            if given != pixels {
+                return Err(RenderError::BufferLength { field, width, height, given });
+            }
+        }
+        let consistent = |(i, &t): (usize, &u32)| {
+            let (d, front) = (depth_mm[i], front_facing[i]);
+            if t == NO_HIT { d == f32::INFINITY && !front } else { d.is_finite() && d > 0.0 }
+        };
+        if let Some(pixel) = triangles.iter().enumerate().position(|p| !consistent(p)) {
+            return Err(RenderError::InconsistentPixel { pixel });
+        }
+        Ok(Self { width, height, triangles, depth_mm, front_facing })
+    }
+
+    /// Image width, pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Image height, pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Triangle id per pixel, [`NO_HIT`] for a miss.
+    pub fn triangles(&self) -> &[u32] {
+        &self.triangles
+    }
+
+    /// Distance along the ray per pixel, mm; infinite for a miss.
+    pub fn depth_mm(&self) -> &[f32] {
+        &self.depth_mm
+    }
+
+    /// Whether each pixel's hit is front-facing; false for a miss.
+    pub fn front_facing(&self) -> &[bool] {
+        &self.front_facing
+    }
+
+    /// What pixel `(x, y)` hit; `None` for a miss or a pixel outside the image.
+    pub fn hit(&self, x: u32, y: u32) -> Option<Hit> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = y as usize * self.width as usize + x as usize;
+        (self.triangles[i] != NO_HIT).then(|| Hit {
+            triangle: self.triangles[i],
+            depth_mm: self.depth_mm[i],
+            front_facing: self.front_facing[i],
+        })
+    }
+
+    /// Every pixel's hit in row-major order, `None` for misses.
+    pub fn hits(&self) -> impl Iterator<Item = Option<Hit>> + '_ {
+        (0..self.height).flat_map(move |y| (0..self.width).map(move |x| self.hit(x, y)))
+    }
+}
+
+/// Casts one primary ray through each pixel centre of `view` (the convention of [`View::ray_direction`])
+/// and records the closest hit. Rays go in packets of 8 × 8-pixel tiles, bands of tiles in parallel; every
+/// ray's answer is the one [`Scene::first_hit`] gives for it, whatever the thread count.
+pub fn cast(scene: &Scene<'_>, view: &View) -> IdBuffer {
+    let (width, height) = (view.width(), view.height());
+    let band_rows = BAND_TILES * TILE;
+    let band = width as usize * band_rows as usize;
+    let pixels = view.pixel_count();
+    let (mut triangles, mut depth_mm, mut front_facing) =
+        (vec![NO_HIT; pixels], vec![f32::INFINITY; pixels], vec![false; pixels]);
+    let rays = view.rays();
+    triangles
+        .par_chunks_mut(band)
+        .zip(depth_mm.par_chunks_mut(band))
+        .zip(front_facing.par_chunks_mut(band))
+        .enumerate()
+        .for_each(|(b, ((ids, depth), front))| {
+            let band_y0 = b as u32 * band_rows;
+            let mut stack = Vec::new();
+            // Column by column through the band: neighbouring tiles meet the same BVH nodes and triangles,
+            // which are then still in cache.
+            for x0 in (0..width).step_by(TILE as usize) {
+                for y0 in (band_y0..height.min(band_y0 + band_rows)).step_by(TILE as usize) {
+                    let mut packet = Packet::new(&rays, x0, y0, TILE.min(width - x0), TILE.min(height - y0));
+                    scene.trace_packet(&mut packet, &mut stack);
+                    for (x, y, slot, t, direction) in packet.results().filter(|r| r.2 != NO_SLOT) {
+                        let i = (y - band_y0) as usize * width as usize + x as usize;
+                        let hit = scene.hit(slot, t, direction);
+                        (ids[i], depth[i], front[i]) = (hit.triangle, hit.depth_mm, hit.front_facing);
+                    }
+                }
+            }
+        });
+    IdBuffer { width, height, triangles, depth_mm, front_facing }
+}
+
+/// Casts every view in order (each one parallel over its rows) and measures the casting throughput.
+pub fn cast_views(scene: &Scene<'_>, views: &[View]) -> (Vec<IdBuffer>, RenderStats) {
+    let start = Instant::now();
+    let buffers: Vec<IdBuffer> = views.iter().map(|view| cast(scene, view)).collect();
+    let rays = views.iter().map(|v| v.pixel_count() as u64).sum();
+    (buffers, RenderStats::new(rays, start.elapsed().as_secs_f64()))
+}

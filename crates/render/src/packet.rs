@@ -1,0 +1,171 @@
+//! A packet of primary rays: one tile of up to `TILE × TILE` pixels of a view, in four `BLOCK × BLOCK`
+//! blocks. The rays share the camera centre, so a BVH node is culled for all of them at once when it lies
+//! outside the pyramid (frustum) spanned by the tile's corner rays or beyond the farthest hit found so far;
+//! a triangle is tested only against the blocks whose own frusta it reaches; and each triangle's
+//! origin-dependent setup is paid once per packet instead of once per ray.
+
+use glam::DVec3;
+use obvhs::cwbvh::node::CwBvhNode;
+
+use crate::kernel::{CULL_SLACK, KernelTriangle, closer};
+use crate::scene::{NO_SLOT, WIDTH, child_boxes};
+use crate::view::RayGrid;
+
+/// Side of a tile, pixels.
+pub(crate) const TILE: u32 = 8;
+/// Side of a block, pixels: a tile holds 2 × 2 blocks.
+const BLOCK: u32 = TILE / 2;
+/// Rays in a block.
+const BLOCK_LANES: usize = (BLOCK * BLOCK) as usize;
+/// Rays in a full packet, block after block.
+const LANES: usize = 4 * BLOCK_LANES;
+
+/// Inward unit normals of the four side planes of a frustum through the origin.
+type Frustum = [[f32; 3]; 4];
+
+/// The rays of one tile, structure-of-arrays so the per-ray loops run in SIMD lanes, with their closest
+/// hits so far. Lane `16 b + 4 j + i` is pixel `(i, j)` of block `b` (blocks row-major in the tile).
+pub(crate) struct Packet {
+    origin: [f32; 3],
+    dx: [f32; LANES],
+    dy: [f32; LANES],
+    dz: [f32; LANES],
+    tmax: [f32; LANES],
+    slot: [u32; LANES],
+    /// The pixel of each lane, `None` for lanes of a partial tile that repeat another ray.
+    pixels: [Option<(u32, u32)>; LANES],
+    /// The frustum of the tile, for nodes.
+    tile: Frustum,
+    /// The frustum of each block, `None` for a block outside a partial tile.
+    blocks: [Option<Frustum>; 4],
+}
+
+impl Packet {
+    /// The rays of the tile `[x0, x0 + width) × [y0, y0 + height)` (each side 1..=TILE). Lanes of pixels
+    /// outside a partial tile repeat a ray of their block (or of the tile), so every lane is a valid ray.
+    pub(crate) fn new(rays: &RayGrid, x0: u32, y0: u32, width: u32, height: u32) -> Self {
+        let mut pixels = [None; LANES];
+        let mut blocks = [None; 4];
+        let (mut a, mut b) = ([0.0; LANES], [0.0; LANES]);
+        for (block, frustum_of_block) in blocks.iter_mut().enumerate() {
+            let (bx, by) = (x0 + BLOCK * (block as u32 % 2), y0 + BLOCK * (block as u32 / 2));
+            let (bw, bh) =
+                ((x0 + width).saturating_sub(bx).min(BLOCK), (y0 + height).saturating_sub(by).min(BLOCK));
+            // An empty block's lanes repeat the tile's first ray; its frustum stays `None`, so it is skipped.
+            let (fx, fy) = if bw > 0 && bh > 0 { (bx, by) } else { (x0, y0) };
+            for lane in 0..BLOCK_LANES {
+                let (i, j) = (lane as u32 % BLOCK, lane as u32 / BLOCK);
+                let inside = i < bw && j < bh;
+                let (x, y) = if inside { (bx + i, by + j) } else { (fx, fy) };
+                let l = block * BLOCK_LANES + lane;
+                (a[l], b[l]) = (rays.column(x), rays.row(y));
+                pixels[l] = inside.then_some((x, y));
+            }
+            if bw > 0 && bh > 0 {
+                *frustum_of_block = Some(frustum(rays, bx, by, bw, bh));
+            }
+        }
+        let mut p = Self {
+            origin: rays.origin().as_vec3().to_array(),
+            dx: [0.0; LANES],
+            dy: [0.0; LANES],
+            dz: [0.0; LANES],
+            tmax: [f32::INFINITY; LANES],
+            slot: [NO_SLOT; LANES],
+            pixels,
+            tile: frustum(rays, x0, y0, width, height),
+            blocks,
+        };
+        for lane in 0..LANES {
+            let [x, y, z] = rays.direction_at(a[lane], b[lane]);
+            (p.dx[lane], p.dy[lane], p.dz[lane]) = (x as f32, y as f32, z as f32);
+        }
+        p
+    }
+
+    /// Squared distance beyond which nothing can improve any ray: the farthest hit so far, widened by
+    /// the slack; infinite while some ray has no hit.
+    pub(crate) fn far2(&self) -> f32 {
+        let far = self.tmax.iter().fold(0.0f32, |m, &t| m.max(t)) * (1.0 + CULL_SLACK);
+        far * far
+    }
+
+    /// For each child of `node`: the squared distance from the origin to its box if some ray of the packet
+    /// may hit inside it nearer than `sqrt(far2)`; `None` when the box is beyond that, outside the tile's
+    /// frustum, or the child does not exist. All eight children at once, in SIMD lanes.
+    #[inline(always)]
+    pub(crate) fn reach2(&self, node: &CwBvhNode, far2: f32) -> [Option<f32>; WIDTH] {
+        let (lo, hi, present) = child_boxes(node, self.origin);
+        let mut d2 = [0.0f32; WIDTH];
+        for axis in 0..3 {
+            for c in 0..WIDTH {
+                let gap = lo[axis][c].max(-hi[axis][c]).max(0.0);
+                d2[c] += gap * gap;
+            }
+        }
+        let mut inside = present;
+        for c in 0..WIDTH {
+            inside[c] &= d2[c] <= far2;
+        }
+        for n in &self.tile {
+            // Per child, the box corner farthest along the normal: if even it is outside, the whole box is.
+            let corner = [0, 1, 2].map(|axis| if n[axis] >= 0.0 { hi[axis] } else { lo[axis] });
+            for c in 0..WIDTH {
+                let along = n[0] * corner[0][c] + n[1] * corner[1][c] + n[2] * corner[2][c];
+                let extent = corner[0][c].abs() + corner[1][c].abs() + corner[2][c].abs();
+                inside[c] &= along >= -CULL_SLACK * extent;
+            }
+        }
+        std::array::from_fn(|c| inside[c].then_some(d2[c]))
+    }
+
+    /// Tests the rays against `triangle` (in BVH slot `slot`); true if some ray's hit got closer.
+    #[inline(always)]
+    pub(crate) fn intersect(&mut self, triangle: &KernelTriangle, slot: u32) -> bool {
+        // A leaf's box may overlap the frustum while some of its triangles do not: skip those for all rays.
+        if triangle.outside(self.origin, &self.tile) {
+            return false;
+        }
+        let seen = triangle.seen_from(self.origin);
+        let mut improved = false;
+        for (block, frustum) in self.blocks.iter().enumerate() {
+            let Some(frustum) = frustum else { continue };
+            if triangle.outside(self.origin, frustum) {
+                continue;
+            }
+            let lanes = block * BLOCK_LANES..(block + 1) * BLOCK_LANES;
+            for lane in lanes {
+                let t = seen.distance([self.dx[lane], self.dy[lane], self.dz[lane]]);
+                let better = closer(t, slot, self.tmax[lane], self.slot[lane]);
+                self.tmax[lane] = if better { t } else { self.tmax[lane] };
+                self.slot[lane] = if better { slot } else { self.slot[lane] };
+                improved |= better;
+            }
+        }
+        improved
+    }
+
+    /// The tile's pixels with what their rays hit: `(x, y, slot, t, direction)`, `slot` [`NO_SLOT`] for a
+    /// miss.
+    pub(crate) fn results(&self) -> impl Iterator<Item = (u32, u32, u32, f32, [f32; 3])> + '_ {
+        (0..LANES).filter_map(move |lane| {
+            let (x, y) = self.pixels[lane]?;
+            Some((x, y, self.slot[lane], self.tmax[lane], [self.dx[lane], self.dy[lane], self.dz[lane]]))
+        })
+    }
+}
+
+/// Inward unit normals of the planes through the camera centre and each pair of adjacent corner rays of
+/// the pixels `[x0, x0 + width) × [y0, y0 + height)`. Pixel rays are linear in the image plane, so every
+/// ray of the rectangle lies inside. In a rectangle one pixel wide (or high) two corner rays coincide: that
+/// plane's normal is zero and culls nothing, and the two others both contain the rays, which the culling
+/// slack keeps inside despite rounding.
+fn frustum(rays: &RayGrid, x0: u32, y0: u32, width: u32, height: u32) -> Frustum {
+    let (x1, y1) = (x0 + width - 1, y0 + height - 1);
+    let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)].map(|(x, y)| rays.direction(x, y));
+    let centre = corners.iter().sum::<DVec3>();
+    std::array::from_fn(|i| {
+        let n = corners[i].cross(corners[(i + 1) % 4]).normalize_or_zero();
+        (if n.dot(centre) < 0.0 { -n } else { n }).as_vec3().to_array()
+    })
+}

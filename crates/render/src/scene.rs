@@ -1,0 +1,318 @@
+//! `Scene`: a mesh made ready for ray casting — obvhs's compressed wide BVH (CWBVH: 8 children a node,
+//! child boxes quantised to bytes) over its triangles, the triangles re-laid in BVH order, the map from BVH
+//! slots back to mesh triangle ids, and two traversals of it: one ray at a time by slab tests
+//! ([`Scene::first_hit`]), and a packet of camera rays at a time by frustum tests (used by `cast`).
+
+use std::time::Duration;
+
+use flyover_mesh::SurfaceMesh;
+use glam::DVec3;
+use obvhs::BvhBuildParams;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::triangle::Triangle;
+
+use crate::kernel::{CULL_SLACK, EDGE_MARGIN, KernelTriangle, closer};
+use crate::packet::Packet;
+use crate::{Hit, RenderError};
+
+/// Slot of "no triangle yet" during a traversal.
+pub(crate) const NO_SLOT: u32 = u32::MAX;
+
+/// Children of a CWBVH node.
+pub(crate) const WIDTH: usize = 8;
+
+/// Work waiting on a traversal's stack: a node (`count == 0`) or a leaf's triangles (slots
+/// `first .. first + count`), and how near its box is — for packets the squared distance from the
+/// camera, for single rays the entry distance along the ray — to skip it once a nearer hit is known.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Pending {
+    first: u32,
+    count: u32,
+    near: f32,
+}
+
+/// A [`SurfaceMesh`] with its bounding volume hierarchy, built once per mesh and shared by every view.
+///
+/// obvhs reorders primitives while building and addresses them by BVH slot; the scene keeps the triangles
+/// in slot order (a leaf's triangles sit together in memory) and maps each slot back to the mesh's triangle
+/// id, which is what every hit it reports carries. A hit is the nearest triangle along the ray; at an exact
+/// tie (a ray through a shared edge) the one in the lower slot, so both traversals give the same answer.
+pub struct Scene<'m> {
+    mesh: &'m SurfaceMesh,
+    bvh: CwBvh,
+    /// Triangles in BVH slot order.
+    kernel: Vec<KernelTriangle>,
+    /// Mesh triangle id of each BVH slot.
+    mesh_ids: Vec<u32>,
+}
+
+impl std::fmt::Debug for Scene<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scene")
+            .field("triangles", &self.mesh.triangle_count())
+            .field("bvh_nodes", &self.bvh.nodes.len())
+            .finish()
+    }
+}
+
+impl<'m> Scene<'m> {
+    /// Builds the BVH of `mesh`: obvhs's PLOC builder with reinsertion (`medium_build`), collapsed to an
+    /// 8-wide compressed BVH with up to three triangles a leaf. Deterministic: the same mesh gives the same
+    /// hierarchy.
+    pub fn new(mesh: &'m SurfaceMesh) -> Result<Self, RenderError> {
+        let corners = |t: usize| mesh.triangles()[t].map(|v| mesh.positions()[v as usize]);
+        let kernel_of = |t: usize| {
+            let [a, b, c] = corners(t);
+            KernelTriangle::new(a, b, c)
+        };
+        if (0..mesh.triangle_count()).all(|t| kernel_of(t).is_degenerate()) {
+            return Err(RenderError::DegenerateMesh { triangles: mesh.triangle_count() });
+        }
+        let triangles: Vec<Triangle> = (0..mesh.triangle_count())
+            .map(|t| {
+                let [a, b, c] = corners(t);
+                Triangle { v0: a.into(), v1: b.into(), v2: c.into() }
+            })
+            .collect();
+        // No spatial splits: every triangle sits in exactly one leaf, so slot → id is a plain lookup.
+        let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut Duration::default());
+        let mesh_ids = bvh.primitive_indices.clone();
+        let kernel = mesh_ids.iter().map(|&id| kernel_of(id as usize)).collect();
+        Ok(Self { mesh, bvh, kernel, mesh_ids })
+    }
+
+    /// The mesh this scene casts against.
+    pub fn mesh(&self) -> &'m SurfaceMesh {
+        self.mesh
+    }
+
+    /// Number of nodes of the 8-wide BVH.
+    pub fn bvh_node_count(&self) -> usize {
+        self.bvh.nodes.len()
+    }
+
+    /// The first triangle hit by the ray from `origin` along `direction` (any non-zero length; the depth
+    /// is in mm along it), or `None` when it hits nothing or the direction is zero or not finite.
+    ///
+    /// One ray at a time, for queries that are not camera images — e.g. whether a surface point is in
+    /// sight of a camera: cast from the camera towards the point and compare the depth with the distance
+    /// (from the camera, so the ray does not start on the surface it is asking about).
+    pub fn first_hit(&self, origin: DVec3, direction: DVec3) -> Option<Hit> {
+        let d = direction.try_normalize()?.as_vec3().to_array();
+        let o = origin.as_vec3().to_array();
+        if !o.iter().all(|c| c.is_finite()) {
+            return None;
+        }
+        let (t, slot) = self.trace_ray(o, d);
+        (slot != NO_SLOT).then(|| self.hit(slot, t, d))
+    }
+
+    /// The hit in `slot` at distance `t` along unit `direction`, as reported to callers.
+    pub(crate) fn hit(&self, slot: u32, t: f32, direction: [f32; 3]) -> Hit {
+        let s = slot as usize;
+        Hit { triangle: self.mesh_ids[s], depth_mm: t, front_facing: self.kernel[s].faces(direction) }
+    }
+
+    /// Nearest `(t, slot)` along one ray from `o` along unit `d`, nearest boxes first by slab tests.
+    fn trace_ray(&self, o: [f32; 3], d: [f32; 3]) -> (f32, u32) {
+        let inv = d.map(|c| 1.0 / c);
+        let (mut best_t, mut best_slot) = (f32::INFINITY, NO_SLOT);
+        let mut stack = vec![Pending { first: 0, count: 0, near: 0.0 }];
+        while let Some(next) = stack.pop() {
+            // The slack covers the rounding of the kernel's distances, as the packets' does.
+            let limit = best_t * (1.0 + CULL_SLACK);
+            if next.near > limit {
+                continue;
+            }
+            if next.count > 0 {
+                for slot in next.first..next.first + next.count {
+                    let t = self.kernel[slot as usize].seen_from(o).distance(d);
+                    if closer(t, slot, best_t, best_slot) {
+                        (best_t, best_slot) = (t, slot);
+                    }
+                }
+                continue;
+            }
+            let node = &self.bvh.nodes[next.first as usize];
+            let (lo, hi, present) = child_boxes(node, o);
+            let entries = std::array::from_fn(|c| {
+                let limit = best_t * (1.0 + CULL_SLACK);
+                present[c]
+                    .then(|| slab([0, 1, 2].map(|a| lo[a][c]), [0, 1, 2].map(|a| hi[a][c]), inv, limit))?
+            });
+            push_children(&mut stack, node, entries);
+        }
+        (best_t, best_slot)
+    }
+
+    /// Traces every ray of `packet` to its nearest hit, nearest boxes first, culling with the packet's
+    /// frustum and with the farthest hit found so far.
+    pub(crate) fn trace_packet(&self, packet: &mut Packet, stack: &mut Vec<Pending>) {
+        stack.clear();
+        stack.push(Pending { first: 0, count: 0, near: 0.0 });
+        let mut far2 = packet.far2();
+        while let Some(next) = stack.pop() {
+            if next.near > far2 {
+                continue;
+            }
+            if next.count > 0 {
+                let mut improved = false;
+                for slot in next.first..next.first + next.count {
+                    improved |= packet.intersect(&self.kernel[slot as usize], slot);
+                }
+                if improved {
+                    far2 = packet.far2();
+                }
+                continue;
+            }
+            let node = &self.bvh.nodes[next.first as usize];
+            push_children(stack, node, packet.reach2(node, far2));
+        }
+    }
+}
+
+/// Pushes the children of `node` that were not culled (those with a nearness), farthest first so that
+/// the nearest is popped first.
+#[inline(always)]
+fn push_children(stack: &mut Vec<Pending>, node: &CwBvhNode, nearness: [Option<f32>; WIDTH]) {
+    let mut children = [Pending { first: 0, count: 0, near: 0.0 }; WIDTH];
+    let mut found = 0;
+    for (child, near) in nearness.into_iter().enumerate() {
+        let Some(near) = near else { continue };
+        let (first, count) = if node.is_leaf(child) {
+            node.child_primitives(child)
+        } else {
+            (node.child_node_index(child), 0)
+        };
+        // Insertion by distance, farthest first.
+        let mut at = found;
+        while at > 0 && children[at - 1].near < near {
+            children[at] = children[at - 1];
+            at -= 1;
+        }
+        children[at] = Pending { first, count, near };
+        found += 1;
+    }
+    stack.extend_from_slice(&children[..found]);
+}
+
+/// Entry distance of the ray `t·d` (`inv = 1/d`, infinite where `d` is 0) into the box `[lo, hi]` given
+/// relative to the ray's origin, if it enters before `limit`. The exit distance is widened by a few ulps
+/// so that rounding never loses a grazed box.
+fn slab(lo: [f32; 3], hi: [f32; 3], inv: [f32; 3], limit: f32) -> Option<f32> {
+    let (mut near, mut far) = (0.0f32, f32::INFINITY);
+    for axis in 0..3 {
+        let (t0, t1) = (lo[axis] * inv[axis], hi[axis] * inv[axis]);
+        if t0.is_nan() || t1.is_nan() {
+            // 0 · ∞: the ray runs in the plane of one of the box's faces, which bounds nothing along it.
+            continue;
+        }
+        near = near.max(t0.min(t1));
+        far = far.min(t0.max(t1));
+    }
+    (near <= far * (1.0 + 4.0 * f32::EPSILON) && near <= limit).then_some(near)
+}
+
+/// The box of each child of `node` relative to `origin`, as `(lo, hi)` arrays per axis, and which
+/// children exist. Decoded as obvhs stores them (`p + 2^e · q` per axis with byte-quantised `q`) and
+/// padded by [`EDGE_MARGIN`] of their size, because the kernel's hits reach that far past a triangle.
+#[inline(always)]
+pub(crate) fn child_boxes(
+    node: &CwBvhNode,
+    origin: [f32; 3],
+) -> ([[f32; WIDTH]; 3], [[f32; WIDTH]; 3], [bool; WIDTH]) {
+    let p = node.p.to_array();
+    let q_lo = [node.child_min_x, node.child_min_y, node.child_min_z];
+    let q_hi = [node.child_max_x, node.child_max_y, node.child_max_z];
+    let mut lo = [[0.0; WIDTH]; 3];
+    let mut hi = [[0.0; WIDTH]; 3];
+    let mut size = [0.0f32; WIDTH];
+    for axis in 0..3 {
+        let scale = f32::from_bits(u32::from(node.e[axis]) << 23);
+        let base = p[axis] - origin[axis];
+        for c in 0..WIDTH {
+            lo[axis][c] = base + scale * f32::from(q_lo[axis][c]);
+            hi[axis][c] = base + scale * f32::from(q_hi[axis][c]);
+            size[c] += hi[axis][c] - lo[axis][c];
+        }
+    }
+    for axis in 0..3 {
+        for c in 0..WIDTH {
+            lo[axis][c] -= 2.0 * EDGE_MARGIN * size[c];
+            hi[axis][c] += 2.0 * EDGE_MARGIN * size[c];
+        }
+    }
+    (lo, hi, node.child_meta.map(|m| m != 0))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slab_enters_boxes_in_front_and_skips_others() {
+        let (lo, hi) = ([1.0, -1.0, -1.0], [2.0, 1.0, 1.0]);
+        let inv = |d: [f32; 3]| d.map(|c| 1.0 / c);
+        assert_eq!(slab(lo, hi, inv([1.0, 0.0, 0.0]), f32::INFINITY), Some(1.0));
+        assert_eq!(slab(lo, hi, inv([1.0, 0.0, 0.0]), 0.5), None, "beyond the limit");
+        assert_eq!(slab(lo, hi, inv([-1.0, 0.0, 0.0]), f32::INFINITY), None, "behind");
+        let inside = ([-0.5, -1.0, -1.0], [0.5, 1.0, 1.0]);
+        assert_eq!(slab(inside.0, inside.1, inv([0.0, 1.0, 0.0]), f32::INFINITY), Some(0.0));
+        // The ray runs in the plane x = 0 of the box's face, from 3 mm below it.
+        let face = ([0.0, 3.0, -1.0], [1.0, 4.0, 1.0]);
+        assert_eq!(slab(face.0, face.1, inv([0.0, 1.0, 0.0]), f32::INFINITY), Some(3.0));
+    }
+
+    #[test]
+    fn bvh_slots_are_a_permutation_that_reorders_a_scrambled_mesh() {
+        // Ten triangles along x listed in a scrambled order: the BVH sorts them spatially.
+        let mut positions = Vec::new();
+        for k in 0..10u32 {
+            let x = ((7 * k) % 10) as f32;
+            positions.extend([[x, 0.0, 0.0], [x + 0.5, 0.0, 0.0], [x, 1.0, 0.0]]);
+        }
+        let triangles = (0..10u32).map(|k| [3 * k, 3 * k + 1, 3 * k + 2]).collect();
+        let normals = vec![[0.0, 0.0, 1.0]; positions.len()];
+        let mesh = SurfaceMesh::new(positions, normals, triangles).unwrap();
+        let scene = Scene::new(&mesh).unwrap();
+        let mut sorted = scene.mesh_ids.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..10).collect::<Vec<u32>>());
+        assert_ne!(scene.mesh_ids, sorted, "the remapping is exercised");
+    }
+
+    #[test]
+    fn decoded_child_boxes_hold_their_triangles() {
+        let mut positions = Vec::new();
+        for k in 0..40u32 {
+            let (x, y) = ((k % 8) as f32 * 3.0 - 7.0, (k / 8) as f32 * 2.5 + 1.0);
+            positions.extend([[x, y, 4.0], [x + 1.0, y, 4.5], [x, y + 1.0, 5.0]]);
+        }
+        let triangles = (0..40u32).map(|k| [3 * k, 3 * k + 1, 3 * k + 2]).collect();
+        let normals = vec![[0.0, 0.0, 1.0]; positions.len()];
+        let mesh = SurfaceMesh::new(positions.clone(), normals, triangles).unwrap();
+        let scene = Scene::new(&mesh).unwrap();
+        let origin = [0.5, -0.25, 1.0];
+        let mut seen = 0;
+        for node in &scene.bvh.nodes {
+            let (lo, hi, present) = child_boxes(node, origin);
+            for c in (0..WIDTH).filter(|&c| present[c] && node.is_leaf(c)) {
+                let (first, count) = node.child_primitives(c);
+                for slot in first..first + count {
+                    let id = scene.mesh_ids[slot as usize] as usize;
+                    for v in &positions[3 * id..3 * id + 3] {
+                        for axis in 0..3 {
+                            let rel = v[axis] - origin[axis];
+                            assert!(lo[axis][c] <= rel && rel <= hi[axis][c], "triangle {id} axis {axis}");
+                        }
+                    }
+                    seen += 1;
+                }
+            }
+        }
+        assert_eq!(seen, 40);
+    }
+}
