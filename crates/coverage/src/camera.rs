@@ -1,0 +1,211 @@
+//! `Camera`: a [`View`] prepared for the "seen" criterion — projection of a surface point to its pixel,
+//! the pixel footprint, the pixel-centre rays (render's convention), and the region a resolved point can
+//! lie in.
+
+use flyover_render::View;
+use glam::DVec3;
+
+/// A pixel of a view's image, `x` to the right, `y` downwards.
+pub(crate) type Pixel = (u32, u32);
+
+/// The per-view constants of the criterion.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Camera {
+    position: DVec3,
+    look: DVec3,
+    /// `normalize(look × up)`, as render builds it.
+    right: DVec3,
+    /// `right × look`.
+    up: DVec3,
+    /// `tan(fov / 2)`.
+    tan_half: f64,
+    aspect: f64,
+    width: u32,
+    height: u32,
+    /// Side of one (square) pixel on the image plane at unit distance.
+    pixel: f64,
+    max_footprint_mm2: f64,
+}
+
+impl Camera {
+    pub(crate) fn new(view: &View, max_footprint_mm2: f64) -> Self {
+        let right = view.look().cross(view.up()).normalize();
+        let tan_half = (view.fov_deg().to_radians() / 2.0).tan();
+        Self {
+            position: view.position(),
+            look: view.look(),
+            right,
+            up: right.cross(view.look()),
+            tan_half,
+            aspect: f64::from(view.width()) / f64::from(view.height()),
+            width: view.width(),
+            height: view.height(),
+            pixel: 2.0 * tan_half / f64::from(view.height()),
+            max_footprint_mm2,
+        }
+    }
+
+    /// Camera centre, mm.
+    pub(crate) fn position(&self) -> DVec3 {
+        self.position
+    }
+
+    /// Image width, pixels.
+    pub(crate) fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// The criterion without occlusion: the pixel that point `p` of a surface with unit normal `normal`
+    /// (into the lumen) projects into, if `p` lies in front of the camera and inside the image, the
+    /// surface faces the camera, and one pixel covers at most the allowed area of surface there.
+    ///
+    /// With `z` the depth along `look` and `f = normal · (camera − p)`, one pixel (side `s` at unit
+    /// distance) covers `s² z³ / f` mm² of surface at `p`: the solid angle of a pixel off-axis and the
+    /// foreshortening of the surface, in one expression.
+    pub(crate) fn resolve(&self, p: DVec3, normal: DVec3) -> Option<Pixel> {
+        let rel = p - self.position;
+        let z = rel.dot(self.look);
+        if z <= 0.0 {
+            return None;
+        }
+        let x = (rel.dot(self.right) / (z * self.tan_half * self.aspect) + 1.0) * 0.5 * f64::from(self.width);
+        let y = (1.0 - rel.dot(self.up) / (z * self.tan_half)) * 0.5 * f64::from(self.height);
+        if !(x >= 0.0 && x < f64::from(self.width) && y >= 0.0 && y < f64::from(self.height)) {
+            return None;
+        }
+        let facing = -normal.dot(rel);
+        if facing <= 0.0 || self.pixel * self.pixel * z * z * z > self.max_footprint_mm2 * facing {
+            return None;
+        }
+        Some((x as u32, y as u32))
+    }
+
+    /// Unit direction of the ray through the centre of pixel `(x, y)`, the convention of
+    /// [`View::ray_direction`] (which the ID buffers are cast with).
+    pub(crate) fn pixel_ray(&self, (x, y): Pixel) -> DVec3 {
+        let u = 2.0 * (f64::from(x) + 0.5) / f64::from(self.width) - 1.0;
+        let v = 1.0 - 2.0 * (f64::from(y) + 0.5) / f64::from(self.height);
+        (self.look + self.right * (u * self.tan_half * self.aspect) + self.up * (v * self.tan_half))
+            .normalize()
+    }
+
+    /// The deepest a resolved point can be along `look`, mm. A resolved point has `s² z³ ≤ F f` with
+    /// `f ≤ r = z / cos α`, so `z² ≤ F / (s² cos α)`, largest at the image corners.
+    fn max_depth(&self) -> f64 {
+        let corner = self.tan_half * (self.aspect * self.aspect + 1.0).sqrt();
+        let cos_corner = 1.0 / (1.0 + corner * corner).sqrt();
+        (self.max_footprint_mm2 / cos_corner).sqrt() / self.pixel
+    }
+
+    /// The four edges of the view pyramid from the camera centre, reaching the deepest resolved depth.
+    fn corner_rays(&self) -> [DVec3; 4] {
+        let (h, v) = (self.right * (self.tan_half * self.aspect), self.up * self.tan_half);
+        let depth = self.max_depth();
+        [h + v, h - v, -h - v, -h + v].map(|c| (self.look + c) * depth)
+    }
+
+    /// The region a resolved point can lie in: the view pyramid cut at the deepest resolved depth.
+    pub(crate) fn reach(&self) -> Reach {
+        let corners = self.corner_rays();
+        let (lo, hi) = corners.iter().fold((self.position, self.position), |(lo, hi), &c| {
+            (lo.min(self.position + c), hi.max(self.position + c))
+        });
+        let mut planes = [(DVec3::ZERO, 0.0); 6];
+        for (i, plane) in planes.iter_mut().take(4).enumerate() {
+            let n = corners[i].cross(corners[(i + 1) % 4]);
+            let n = if n.dot(self.look) < 0.0 { -n } else { n };
+            *plane = (n, n.dot(self.position));
+        }
+        planes[4] = (self.look, self.look.dot(self.position));
+        planes[5] = (-self.look, -self.look.dot(self.position) - self.max_depth());
+        Reach { lo, hi, planes }
+    }
+}
+
+/// The region of space a view can resolve a point in: its bounding box and its bounding planes (the four
+/// sides of the view pyramid, the camera's image side and the deepest resolved depth), normals inwards.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Reach {
+    lo: DVec3,
+    hi: DVec3,
+    planes: [(DVec3, f64); 6],
+}
+
+impl Reach {
+    /// The bounding box, mm.
+    pub(crate) fn bounds(&self) -> (DVec3, DVec3) {
+        (self.lo, self.hi)
+    }
+
+    /// Whether the box `[lo, hi]` may hold a resolved point: false only when it lies wholly outside one
+    /// of the bounding planes.
+    pub(crate) fn may_hold(&self, lo: DVec3, hi: DVec3) -> bool {
+        self.planes.iter().all(|&(n, offset)| {
+            // The box corner farthest along the plane's inward normal.
+            let far = DVec3::select(n.cmpge(DVec3::ZERO), hi, lo);
+            n.dot(far) >= offset
+        })
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn view(w: u32, h: u32) -> View {
+        let look = DVec3::new(0.3, -0.2, 1.0).normalize();
+        View::looking(DVec3::new(1.0, 2.0, 3.0), look, DVec3::Y, 70.0, w, h).unwrap()
+    }
+
+    #[test]
+    fn pixel_rays_are_renders_and_points_on_them_project_back_to_their_pixel() {
+        let v = view(40, 30);
+        let camera = Camera::new(&v, f64::INFINITY);
+        for (x, y) in [(0, 0), (39, 29), (17, 4), (20, 15)] {
+            let d = camera.pixel_ray((x, y));
+            assert!((d - v.ray_direction(x, y)).length() < 1e-12, "{x} {y}");
+            // A surface facing the camera, 25 mm down that ray.
+            let p = v.position() + d * 25.0;
+            assert_eq!(camera.resolve(p, -d), Some((x, y)));
+            assert_eq!(camera.resolve(p, d), None, "back-facing");
+        }
+        assert_eq!(camera.resolve(v.position() - v.look() * 5.0, v.look()), None, "behind the camera");
+    }
+
+    #[test]
+    fn footprint_limits_depth_and_grazing() {
+        let v = View::new(DVec3::ZERO, DVec3::Z, DVec3::Y, 90.0, 100, 100).unwrap();
+        // s = 2/100: a pixel on the axis covers s² z² mm² of a facing surface; 1 mm² at z = 50 mm.
+        let camera = Camera::new(&v, 1.0);
+        assert!(camera.resolve(DVec3::new(0.0, 0.0, 49.9), -DVec3::Z).is_some());
+        assert!(camera.resolve(DVec3::new(0.0, 0.0, 50.1), -DVec3::Z).is_none());
+        // Tilted by 60°: twice the footprint, so half the area per pixel is reached at z = 50 / √2.
+        let tilted = DVec3::new(0.0, 60f64.to_radians().sin(), -60f64.to_radians().cos());
+        assert!(camera.resolve(DVec3::new(0.0, 0.0, 35.3), tilted).is_some());
+        assert!(camera.resolve(DVec3::new(0.0, 0.0, 35.5), tilted).is_none());
+    }
+
+    #[test]
+    fn reach_region_holds_every_resolved_point() {
+        let v = view(32, 24);
+        let camera = Camera::new(&v, 0.5);
+        let reach = camera.reach();
+        let (lo, hi) = reach.bounds();
+        let mut resolved = 0;
+        for i in 0..20_000 {
+            let t = f64::from(i);
+            let p = v.position()
+                + DVec3::new((t * 0.37).sin(), (t * 0.71).cos(), (t * 0.13).sin() + 0.5) * (t * 0.006);
+            let n = (v.position() - p).normalize_or_zero();
+            if camera.resolve(p, n).is_some() {
+                resolved += 1;
+                assert!(p.cmpge(lo).all() && p.cmple(hi).all(), "{p}");
+                let cell = 0.5;
+                assert!(reach.may_hold(p - DVec3::splat(cell), p + DVec3::splat(cell)), "{p}");
+            }
+        }
+        assert!(resolved > 300, "{resolved}");
+        assert!(!reach.may_hold(v.position() - v.look() * 10.0 - DVec3::ONE, v.position() - v.look() * 9.0));
+    }
+}

@@ -1,0 +1,271 @@
+//! `Coverage`: what one navigation saw of a [`Surface`] — per sample and per triangle — measured by either
+//! method ([`measure_coverage`]), combined by [`Coverage::union`], and broken down along the centerline.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::camera::Camera;
+use crate::idbuffer::{self, Scratch};
+use crate::pass::PassIndex;
+use crate::patches::{Patch, find_patches};
+use crate::{CoverageError, Pass, Surface, rays};
+
+/// How "seen" is decided; both apply the same criterion (see the crate documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// (a) Each view cast into an ID buffer at its own resolution; a sample is seen when the pixel it
+    /// projects into shows its surface. The fast one.
+    IdBuffer,
+    /// (b) One occlusion ray from the camera to every sample the view resolves. The reference.
+    Rays,
+}
+
+impl Method {
+    /// A snake_case name, for summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::IdBuffer => "id_buffer",
+            Self::Rays => "rays",
+        }
+    }
+}
+
+/// What a navigation saw of a surface: for every surface sample whether at least one of its views saw it,
+/// per triangle the share of its samples seen, the totals, and the unseen surface as connected patches.
+#[derive(Clone, Debug)]
+pub struct Coverage<'s> {
+    surface: &'s Surface<'s>,
+    method: Method,
+    views: usize,
+    /// One bit per sample, sample `s` in bit `s % 64` of word `s / 64`.
+    seen: Vec<u64>,
+    /// Seen samples per triangle.
+    seen_per_triangle: Vec<u32>,
+    seen_area_mm2: f64,
+    patches: Vec<Patch>,
+}
+
+/// Measures what the views of `passes` (one navigation: a fly-through's single pass, or a fly-over's two
+/// halves) see of `surface`, by `method`.
+///
+/// Views run in parallel; a sample's bit is set by whichever view sees it, so the result does not depend
+/// on the order or the thread count.
+pub fn measure_coverage<'s>(
+    surface: &'s Surface<'s>,
+    passes: &[Pass<'_>],
+    method: Method,
+) -> Result<Coverage<'s>, CoverageError> {
+    let views: usize = passes.iter().map(|p| p.views().len()).sum();
+    if views == 0 {
+        return Err(CoverageError::NoViews { passes: passes.len() });
+    }
+    let indexes = passes
+        .iter()
+        .enumerate()
+        .map(|(i, pass)| PassIndex::new(surface, pass, i))
+        .collect::<Result<Vec<_>, _>>()?;
+    let bits: Vec<AtomicU64> = (0..surface.sample_count().div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
+    let mark = |seen: Vec<u32>| {
+        for s in seen {
+            bits[s as usize / 64].fetch_or(1 << (s % 64), Ordering::Relaxed);
+        }
+    };
+    let params = surface.params();
+    let (footprint, tolerance) = (params.max_footprint_mm2, params.occlusion_tolerance_mm);
+    let samples = surface.samples();
+    for (pass, index) in passes.iter().zip(&indexes) {
+        let scene = pass.scene();
+        match method {
+            Method::IdBuffer => pass.views().par_iter().for_each_init(
+                || Scratch::new(scene.mesh().triangle_count()),
+                |scratch, view| {
+                    let camera = Camera::new(view, footprint);
+                    mark(idbuffer::seen_by_view(scene, index, view, &camera, tolerance, scratch));
+                },
+            ),
+            Method::Rays => pass.views().par_iter().for_each(|view| {
+                let camera = Camera::new(view, footprint);
+                mark(rays::seen_by_view(scene, index, samples, surface.grid(), &camera, tolerance));
+            }),
+        }
+    }
+    let seen = bits.into_iter().map(AtomicU64::into_inner).collect();
+    Ok(Coverage::from_bits(surface, method, views, seen))
+}
+
+impl<'s> Coverage<'s> {
+    fn from_bits(surface: &'s Surface<'s>, method: Method, views: usize, seen: Vec<u64>) -> Self {
+        let samples = surface.samples();
+        let seen_per_triangle: Vec<u32> = (0..surface.mesh().triangle_count())
+            .into_par_iter()
+            .map(|t| samples.of_triangle(t).filter(|&s| bit(&seen, s)).count() as u32)
+            .collect();
+        let fraction = |t: usize| f64::from(seen_per_triangle[t]) / f64::from(samples.count(t));
+        // Summed in triangle order: the same bits give the same total on any thread count.
+        let seen_area_mm2 =
+            (0..seen_per_triangle.len()).map(|t| surface.triangle_area_mm2(t) * fraction(t)).sum();
+        let patches = find_patches(surface, fraction);
+        Self { surface, method, views, seen, seen_per_triangle, seen_area_mm2, patches }
+    }
+
+    /// The surface this is the coverage of.
+    pub fn surface(&self) -> &'s Surface<'s> {
+        self.surface
+    }
+
+    /// The method that measured it.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// Views that went into it (of every pass, summed over the coverages of a union).
+    pub fn view_count(&self) -> usize {
+        self.views
+    }
+
+    /// Total surface area, mm².
+    pub fn area_mm2(&self) -> f64 {
+        self.surface.area_mm2()
+    }
+
+    /// Area seen in at least one view, mm².
+    pub fn seen_area_mm2(&self) -> f64 {
+        self.seen_area_mm2
+    }
+
+    /// Coverage: seen area over total area, percent (0 to 100).
+    pub fn percent(&self) -> f64 {
+        100.0 * self.seen_area_mm2 / self.surface.area_mm2()
+    }
+
+    /// Number of surface samples seen.
+    pub fn seen_sample_count(&self) -> usize {
+        self.seen.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    /// Whether surface sample `s` was seen.
+    pub(crate) fn sample_seen(&self, s: u32) -> bool {
+        bit(&self.seen, s)
+    }
+
+    /// The seen samples as bits, sample `s` in bit `s % 64` of word `s / 64`.
+    pub(crate) fn seen_bits(&self) -> &[u64] {
+        &self.seen
+    }
+
+    /// Share of triangle `t`'s area seen, 0 to 1 (the share of its equal-area samples).
+    pub fn triangle_seen_fraction(&self, t: usize) -> f64 {
+        f64::from(self.seen_per_triangle[t]) / f64::from(self.surface.samples().count(t))
+    }
+
+    /// The unseen surface in connected patches, largest first.
+    pub fn patches(&self) -> &[Patch] {
+        &self.patches
+    }
+
+    /// The patches flagged for review (area ≥ [`crate::CoverageParams::flag_area_mm2`]), largest first.
+    pub fn flagged_patches(&self) -> impl Iterator<Item = &Patch> {
+        self.patches.iter().filter(|p| p.flagged())
+    }
+
+    /// What either navigation saw: a sample is seen when either saw it (e.g. antegrade ∪ retrograde, or a
+    /// fly-over's two split orientations). Both must be of the same surface and by the same method.
+    pub fn union(&self, other: &Coverage<'s>) -> Result<Coverage<'s>, CoverageError> {
+        self.check_compatible(other)?;
+        if self.method != other.method {
+            return Err(CoverageError::Incompatible("measured by different methods"));
+        }
+        let seen = self.seen.iter().zip(&other.seen).map(|(a, b)| a | b).collect();
+        Ok(Self::from_bits(self.surface, self.method, self.views + other.views, seen))
+    }
+
+    /// Fails unless `other` is a coverage of the same surface.
+    pub(crate) fn check_compatible(&self, other: &Coverage<'s>) -> Result<(), CoverageError> {
+        if std::ptr::eq(self.surface, other.surface) {
+            Ok(())
+        } else {
+            Err(CoverageError::Incompatible("they are coverages of different surfaces"))
+        }
+    }
+
+    /// Coverage along the centerline: the surface binned by its triangles' arc positions into bins of
+    /// `bin_mm` from the centerline's first point (the last bin takes the rest), each with its area and
+    /// seen area.
+    pub fn along_centerline(&self, bin_mm: f64) -> Result<Vec<ArcBin>, CoverageError> {
+        if !(bin_mm.is_finite() && bin_mm > 0.0) {
+            return Err(CoverageError::BadParameter {
+                name: "bin_mm",
+                value: bin_mm,
+                reason: "must be finite and > 0",
+            });
+        }
+        let (first, last) = self.surface.arc_range_mm();
+        let count = (((last - first) / bin_mm).ceil() as usize).max(1);
+        let mut bins: Vec<ArcBin> = (0..count)
+            .map(|b| ArcBin {
+                start_mm: first + b as f64 * bin_mm,
+                end_mm: if b + 1 == count { last } else { first + (b + 1) as f64 * bin_mm },
+                area_mm2: 0.0,
+                seen_area_mm2: 0.0,
+            })
+            .collect();
+        for t in 0..self.surface.mesh().triangle_count() {
+            let b = (((self.surface.triangle_arc_mm(t) - first) / bin_mm) as usize).min(count - 1);
+            let area = self.surface.triangle_area_mm2(t);
+            bins[b].area_mm2 += area;
+            bins[b].seen_area_mm2 += area * self.triangle_seen_fraction(t);
+        }
+        Ok(bins)
+    }
+}
+
+/// Bit `s` of a sample bitset (sample `s` in bit `s % 64` of word `s / 64`).
+fn bit(bits: &[u64], s: u32) -> bool {
+    bits[s as usize / 64] >> (s % 64) & 1 == 1
+}
+
+/// A stretch of the centerline and the coverage of the surface whose nearest centerline point lies in it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ArcBin {
+    start_mm: f64,
+    end_mm: f64,
+    area_mm2: f64,
+    seen_area_mm2: f64,
+}
+
+impl ArcBin {
+    /// Arc position where the bin starts, mm.
+    pub fn start_mm(&self) -> f64 {
+        self.start_mm
+    }
+
+    /// Arc position where it ends, mm.
+    pub fn end_mm(&self) -> f64 {
+        self.end_mm
+    }
+
+    /// Surface area in the bin, mm².
+    pub fn area_mm2(&self) -> f64 {
+        self.area_mm2
+    }
+
+    /// Of which seen, mm².
+    pub fn seen_area_mm2(&self) -> f64 {
+        self.seen_area_mm2
+    }
+
+    /// Seen share, percent; `None` for a bin without surface.
+    pub fn percent(&self) -> Option<f64> {
+        (self.area_mm2 > 0.0).then(|| 100.0 * self.seen_area_mm2 / self.area_mm2)
+    }
+}
+
+/// How far two coverages of the same surface (typically the two methods on one navigation) disagree,
+/// percentage points.
+pub fn agreement_pp<'s>(a: &Coverage<'s>, b: &Coverage<'s>) -> Result<f64, CoverageError> {
+    a.check_compatible(b)?;
+    Ok((a.percent() - b.percent()).abs())
+}

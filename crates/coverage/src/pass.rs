@@ -1,0 +1,209 @@
+//! `Pass`: one rendered sequence of a navigation — a scene (the whole surface, or a part such as one half
+//! of a fly-over with its map to whole-surface triangles) and the views cast against it — and the
+//! per-pass index that ties the part's triangles to the whole surface's samples.
+
+use flyover_render::{Scene, View};
+use glam::DVec3;
+
+use crate::{CoverageError, Surface};
+
+/// A sample no triangle of the pass holds.
+pub(crate) const NOT_IN_PASS: u32 = u32::MAX;
+
+/// How far outside a part's triangle a sample of its whole-surface triangle may fall and still belong to
+/// it, in barycentric units; absorbs the `f32` rounding of the vertices a split adds where it cuts.
+const BARYCENTRIC_SLACK: f64 = 1e-4;
+/// How far off a part triangle's plane such a sample may lie, mm (a part triangle is coplanar with the
+/// triangle it comes from, up to that rounding).
+const PLANE_SLACK_MM: f64 = 0.01;
+
+/// One pass of a navigation: the views of one camera sequence and the scene they are cast against.
+///
+/// A fly-through is one pass over the whole surface; a fly-over is two, one per half, each half's
+/// triangles mapped to the whole surface's triangles they come from.
+#[derive(Clone, Copy, Debug)]
+pub struct Pass<'a> {
+    scene: &'a Scene<'a>,
+    to_whole: Option<&'a [u32]>,
+    views: &'a [View],
+}
+
+impl<'a> Pass<'a> {
+    /// Views cast against the whole surface itself (the scene's mesh must be the surface's mesh).
+    pub fn whole(scene: &'a Scene<'a>, views: &'a [View]) -> Self {
+        Self { scene, to_whole: None, views }
+    }
+
+    /// Views cast against a part of the surface: `to_whole[t]` is the whole-surface triangle that the
+    /// part's triangle `t` is (or is a piece of, where a split cut it) — a fly-over half's source
+    /// triangles. A whole-surface sample belongs to the part's first triangle that contains it.
+    pub fn part(scene: &'a Scene<'a>, to_whole: &'a [u32], views: &'a [View]) -> Self {
+        Self { scene, to_whole: Some(to_whole), views }
+    }
+
+    /// The scene the views are cast against.
+    pub fn scene(&self) -> &'a Scene<'a> {
+        self.scene
+    }
+
+    /// The views, in order.
+    pub fn views(&self) -> &'a [View] {
+        self.views
+    }
+}
+
+/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample, the
+/// samples each of its triangles holds, its triangles' unit normals, and its vertices' triangles.
+pub(crate) struct PassIndex {
+    /// Per whole-surface sample: the pass triangle holding it, or [`NOT_IN_PASS`].
+    owner: Vec<u32>,
+    /// Samples held by pass triangle `t`: `held[held_start[t] .. held_start[t + 1]]`, increasing.
+    held_start: Vec<u32>,
+    held: Vec<u32>,
+    /// Positions of the `held` samples, in the same order: a triangle's samples lie together in memory.
+    held_positions: Vec<DVec3>,
+    normals: Vec<DVec3>,
+    /// Triangles of pass vertex `v`: `vertex_triangles[vertex_start[v] .. vertex_start[v + 1]]`.
+    vertex_start: Vec<u32>,
+    vertex_triangles: Vec<u32>,
+}
+
+impl PassIndex {
+    /// Checks the pass against the surface and indexes it. `pass` is its position, for error messages.
+    pub(crate) fn new(surface: &Surface<'_>, pass: &Pass<'_>, index: usize) -> Result<Self, CoverageError> {
+        let mesh = pass.scene.mesh();
+        let whole = surface.mesh().triangle_count();
+        let samples = surface.samples();
+        let mut owner = vec![NOT_IN_PASS; samples.len()];
+        match pass.to_whole {
+            None => {
+                if mesh != surface.mesh() {
+                    return Err(CoverageError::NotTheWholeSurface {
+                        pass: index,
+                        scene_triangles: mesh.triangle_count(),
+                        surface_triangles: whole,
+                    });
+                }
+                for t in 0..whole {
+                    for s in samples.of_triangle(t) {
+                        owner[s as usize] = t as u32;
+                    }
+                }
+            }
+            Some(map) => {
+                if map.len() != mesh.triangle_count() {
+                    return Err(CoverageError::MapLength {
+                        pass: index,
+                        expected: mesh.triangle_count(),
+                        given: map.len(),
+                    });
+                }
+                if let Some((triangle, &id)) = map.iter().enumerate().find(|&(_, &id)| id as usize >= whole) {
+                    return Err(CoverageError::MapOutOfRange { pass: index, triangle, id, whole });
+                }
+                for (t, &id) in map.iter().enumerate() {
+                    let corners = mesh.corners(t);
+                    for s in samples.of_triangle(id as usize) {
+                        if owner[s as usize] == NOT_IN_PASS && contains(corners, samples.position(s)) {
+                            owner[s as usize] = t as u32;
+                        }
+                    }
+                }
+            }
+        }
+        let (held_start, held) = group(owner.iter().copied(), mesh.triangle_count());
+        let held_positions = held.iter().map(|&s| samples.position(s)).collect();
+        let normals =
+            (0..mesh.triangle_count()).map(|t| mesh.face_area_vector(t).normalize_or_zero()).collect();
+        let corners_of = mesh.triangles().iter().enumerate().flat_map(|(t, tri)| tri.map(|v| (v, t as u32)));
+        let (vertex_start, vertex_triangles) = group_pairs(corners_of, mesh.vertex_count());
+        Ok(Self { owner, held_start, held, held_positions, normals, vertex_start, vertex_triangles })
+    }
+
+    /// The pass triangle holding sample `s`, or [`NOT_IN_PASS`].
+    pub(crate) fn owner(&self, s: u32) -> u32 {
+        self.owner[s as usize]
+    }
+
+    /// The whole-surface samples pass triangle `t` holds, and their positions.
+    pub(crate) fn held(&self, t: u32) -> (&[u32], &[DVec3]) {
+        let range = self.held_start[t as usize] as usize..self.held_start[t as usize + 1] as usize;
+        (&self.held[range.clone()], &self.held_positions[range])
+    }
+
+    /// Unit normal (into the lumen) of pass triangle `t`; zero for a degenerate one.
+    pub(crate) fn normal(&self, t: u32) -> DVec3 {
+        self.normals[t as usize]
+    }
+
+    /// The pass triangles using vertex `v`.
+    pub(crate) fn vertex_triangles(&self, v: u32) -> &[u32] {
+        let v = v as usize;
+        &self.vertex_triangles[self.vertex_start[v] as usize..self.vertex_start[v + 1] as usize]
+    }
+}
+
+/// Whether `p` (on the plane of the whole-surface triangle a part triangle comes from) lies in the part
+/// triangle `[a, b, c]`, by its barycentric coordinates in the triangle's plane.
+fn contains([a, b, c]: [DVec3; 3], p: DVec3) -> bool {
+    let (e1, e2, q) = (b - a, c - a, p - a);
+    let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+    let det = d11 * d22 - d12 * d12;
+    if det <= 0.0 {
+        return false;
+    }
+    let (q1, q2) = (q.dot(e1), q.dot(e2));
+    let u = (d22 * q1 - d12 * q2) / det;
+    let v = (d11 * q2 - d12 * q1) / det;
+    let off_plane = (q - e1 * u - e2 * v).length();
+    u >= -BARYCENTRIC_SLACK
+        && v >= -BARYCENTRIC_SLACK
+        && u + v <= 1.0 + BARYCENTRIC_SLACK
+        && off_plane <= PLANE_SLACK_MM
+}
+
+/// For per-item keys (`NOT_IN_PASS` skipped), the items of each key `0 .. keys` as a compressed list.
+fn group(keys: impl Iterator<Item = u32> + Clone, count: usize) -> (Vec<u32>, Vec<u32>) {
+    let pairs = keys.enumerate().filter(|&(_, k)| k != NOT_IN_PASS).map(|(item, k)| (k, item as u32));
+    group_pairs(pairs, count)
+}
+
+/// `(key, item)` pairs as a compressed list of each key's items, in the order given.
+fn group_pairs(pairs: impl Iterator<Item = (u32, u32)> + Clone, count: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; count + 1];
+    for (k, _) in pairs.clone() {
+        start[k as usize + 1] += 1;
+    }
+    for k in 1..start.len() {
+        start[k] += start[k - 1];
+    }
+    let mut next = start.clone();
+    let mut items = vec![0u32; start[count] as usize];
+    for (k, item) in pairs {
+        items[next[k as usize] as usize] = item;
+        next[k as usize] += 1;
+    }
+    (start, items)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn containment_of_points_in_a_piece() {
+        let piece = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        assert!(contains(piece, DVec3::new(0.2, 0.3, 0.0)));
+        assert!(contains(piece, DVec3::new(0.5, 0.5, 0.0)), "on the edge");
+        assert!(!contains(piece, DVec3::new(0.6, 0.5, 0.0)));
+        assert!(!contains(piece, DVec3::new(0.2, 0.3, 0.05)), "off the plane");
+        assert!(!contains([DVec3::ZERO, DVec3::X, DVec3::X * 2.0], DVec3::X), "degenerate");
+    }
+
+    #[test]
+    fn grouping_keeps_order_and_skips_the_absent() {
+        let (start, items) = group([2, NOT_IN_PASS, 0, 2, 1].into_iter(), 3);
+        assert_eq!(start, vec![0, 1, 2, 4]);
+        assert_eq!(items, vec![2, 4, 0, 3]);
+    }
+}

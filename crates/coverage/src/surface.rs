@@ -1,0 +1,207 @@
+//! `Surface`: the whole lumen surface prepared once for every navigation — its samples, their grid, each
+//! triangle's area, edge neighbours and arc position along the centerline.
+
+use flyover_centerline::Centerline;
+use flyover_mesh::SurfaceMesh;
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::grid::PointGrid;
+use crate::samples::{Samples, triangle_area};
+use crate::{CoverageError, CoverageParams};
+
+/// Cell side of the sample grid, mm: about a fold's spacing, so a view's reach spans tens of cells.
+const SAMPLE_CELL_MM: f64 = 8.0;
+/// Cell side of the centerline grid, mm: a few centerline steps per cell.
+const CENTERLINE_CELL_MM: f64 = 4.0;
+
+/// The whole surface of one colon, sampled and indexed for measuring coverage. Built once from the mesh,
+/// the centerline and the parameters, then shared by every navigation measured on it.
+#[derive(Debug)]
+pub struct Surface<'m> {
+    mesh: &'m SurfaceMesh,
+    params: CoverageParams,
+    samples: Samples,
+    grid: PointGrid,
+    areas: Vec<f64>,
+    total_area_mm2: f64,
+    /// Triangles sharing an edge with triangle `t`: `neighbours[neighbour_start[t] .. neighbour_start[t+1]]`.
+    neighbour_start: Vec<u32>,
+    neighbours: Vec<u32>,
+    arcs: ArcLocator,
+    triangle_arc_mm: Vec<f64>,
+}
+
+impl<'m> Surface<'m> {
+    /// Samples `mesh` (the whole surface, as every view's triangles are mapped to it), finds each
+    /// triangle's edge neighbours and its arc position along `centerline` (that of the centerline point
+    /// nearest to its centroid).
+    pub fn new(
+        mesh: &'m SurfaceMesh,
+        centerline: &Centerline,
+        params: &CoverageParams,
+    ) -> Result<Self, CoverageError> {
+        params.validate()?;
+        let samples = Samples::new(mesh, params.sample_area_mm2)?;
+        let grid = PointGrid::new(samples.positions(), SAMPLE_CELL_MM);
+        let areas: Vec<f64> = (0..mesh.triangle_count()).map(|t| triangle_area(mesh, t)).collect();
+        let total_area_mm2 = areas.iter().sum();
+        let (neighbour_start, neighbours) = edge_neighbours(mesh);
+        let arcs = ArcLocator::new(centerline);
+        let triangle_arc_mm =
+            (0..mesh.triangle_count()).into_par_iter().map(|t| arcs.arc_mm(centroid(mesh, t))).collect();
+        Ok(Self {
+            mesh,
+            params: *params,
+            samples,
+            grid,
+            areas,
+            total_area_mm2,
+            neighbour_start,
+            neighbours,
+            arcs,
+            triangle_arc_mm,
+        })
+    }
+
+    /// The whole surface's mesh.
+    pub fn mesh(&self) -> &'m SurfaceMesh {
+        self.mesh
+    }
+
+    /// The parameters it was prepared with.
+    pub fn params(&self) -> &CoverageParams {
+        &self.params
+    }
+
+    /// Number of surface samples.
+    pub fn sample_count(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// Total area of the surface, mm².
+    pub fn area_mm2(&self) -> f64 {
+        self.total_area_mm2
+    }
+
+    /// Area of triangle `t`, mm².
+    pub fn triangle_area_mm2(&self, t: usize) -> f64 {
+        self.areas[t]
+    }
+
+    /// Arc position of triangle `t` along the centerline, mm.
+    pub fn triangle_arc_mm(&self, t: usize) -> f64 {
+        self.triangle_arc_mm[t]
+    }
+
+    /// First and last arc position of the centerline, mm.
+    pub fn arc_range_mm(&self) -> (f64, f64) {
+        self.arcs.range
+    }
+
+    /// Arc position of the centerline point nearest to `p`, mm.
+    pub fn arc_of(&self, p: DVec3) -> f64 {
+        self.arcs.arc_mm(p)
+    }
+
+    pub(crate) fn samples(&self) -> &Samples {
+        &self.samples
+    }
+
+    pub(crate) fn grid(&self) -> &PointGrid {
+        &self.grid
+    }
+
+    /// Triangles sharing an edge with triangle `t`.
+    pub(crate) fn neighbours(&self, t: usize) -> &[u32] {
+        &self.neighbours[self.neighbour_start[t] as usize..self.neighbour_start[t + 1] as usize]
+    }
+}
+
+/// Centroid of triangle `t`, mm.
+pub(crate) fn centroid(mesh: &SurfaceMesh, t: usize) -> DVec3 {
+    let [a, b, c] = mesh.corners(t);
+    (a + b + c) / 3.0
+}
+
+/// Edge adjacency as a compressed list: every pair of triangles sharing an edge (all of them, where an
+/// edge is shared by more than two), in increasing order per triangle.
+fn edge_neighbours(mesh: &SurfaceMesh) -> (Vec<u32>, Vec<u32>) {
+    let mut edges: Vec<(u64, u32)> = mesh
+        .triangles()
+        .iter()
+        .enumerate()
+        .flat_map(|(t, &[a, b, c])| {
+            [(a, b), (b, c), (c, a)]
+                .map(|(u, v)| ((u64::from(u.min(v)) << 32) | u64::from(u.max(v)), t as u32))
+        })
+        .collect();
+    edges.par_sort_unstable();
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    for run in edges.chunk_by(|a, b| a.0 == b.0) {
+        for (i, &(_, s)) in run.iter().enumerate() {
+            for &(_, t) in &run[i + 1..] {
+                pairs.extend([(s, t), (t, s)]);
+            }
+        }
+    }
+    pairs.par_sort_unstable();
+    pairs.dedup();
+    let mut start = vec![0u32; mesh.triangle_count() + 1];
+    for &(s, _) in &pairs {
+        start[s as usize + 1] += 1;
+    }
+    for t in 1..start.len() {
+        start[t] += start[t - 1];
+    }
+    (start, pairs.into_iter().map(|(_, t)| t).collect())
+}
+
+/// Nearest-centerline-point lookup of arc positions.
+#[derive(Debug)]
+struct ArcLocator {
+    points: Vec<DVec3>,
+    arcs: Vec<f64>,
+    grid: PointGrid,
+    range: (f64, f64),
+}
+
+impl ArcLocator {
+    fn new(centerline: &Centerline) -> Self {
+        let points: Vec<DVec3> = centerline.points().iter().map(|p| p.position_mm).collect();
+        let arcs: Vec<f64> = centerline.points().iter().map(|p| p.arc_mm).collect();
+        let grid = PointGrid::new(&points, CENTERLINE_CELL_MM);
+        // A centerline has at least two points with increasing arcs.
+        let range = (arcs[0], arcs[arcs.len() - 1]);
+        Self { points, arcs, grid, range }
+    }
+
+    fn arc_mm(&self, p: DVec3) -> f64 {
+        self.arcs[self.grid.nearest(&self.points, p) as usize]
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbours_of_a_strip_of_squares() {
+        // Two unit squares side by side, two triangles each: 0-1 share a diagonal, 1-2 the middle edge.
+        let positions = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [2.0, 1.0, 0.0],
+        ];
+        let normals = vec![[0.0, 0.0, 1.0]; 6];
+        let triangles = vec![[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]];
+        let mesh = SurfaceMesh::new(positions, normals, triangles).unwrap();
+        let (start, list) = edge_neighbours(&mesh);
+        let of = |t: usize| list[start[t] as usize..start[t + 1] as usize].to_vec();
+        assert_eq!((of(0), of(1), of(2), of(3)), (vec![1, 3], vec![0], vec![3], vec![0, 2]));
+    }
+}
