@@ -72,7 +72,8 @@ pub fn measure_coverage<'s>(
     for (pass, index) in passes.iter().zip(&indexes) {
         let scene = pass.scene();
         // Each worker marks what its views see in a bitset of its own; the bitsets are or-ed together,
-        // which gives the same bits in any grouping.
+        // which gives the same bits in any grouping. A worker takes consecutive views in order, so by ID
+        // buffers each skips the samples the ones before it saw.
         let by_worker = match method {
             Method::IdBuffer => pass
                 .views()
@@ -82,8 +83,15 @@ pub fn measure_coverage<'s>(
                     |(mut scratch, mut bits), view| {
                         let camera = Camera::new(view, footprint);
                         let far = idbuffer::far_plane_mm(&camera, index);
-                        let mark = |s| set_bit(&mut bits, s);
-                        idbuffer::seen_by_view(scene, index, &camera, tolerance, far, &mut scratch, mark);
+                        idbuffer::seen_by_view(
+                            scene,
+                            index,
+                            &camera,
+                            tolerance,
+                            far,
+                            &mut scratch,
+                            &mut bits,
+                        );
                         (scratch, bits)
                     },
                 )
@@ -353,10 +361,17 @@ mod tests {
                 let camera = Camera::new(view, footprint);
                 let far = idbuffer::far_plane_mm(&camera, &index);
                 let mut by_ids = |far_mm| {
-                    let mut seen = Vec::new();
-                    let mark = |s| seen.push(s);
-                    idbuffer::seen_by_view(scene, &index, &camera, tolerance, far_mm, &mut scratch, mark);
-                    seen
+                    let mut bits = vec![0u64; surface.sample_count().div_ceil(64)];
+                    idbuffer::seen_by_view(
+                        scene,
+                        &index,
+                        &camera,
+                        tolerance,
+                        far_mm,
+                        &mut scratch,
+                        &mut bits,
+                    );
+                    (0..surface.sample_count() as u32).filter(|&s| bit(&bits, s)).collect::<Vec<_>>()
                 };
                 let limited = by_ids(far);
                 assert_eq!(limited, by_ids(f64::INFINITY), "pass {i}, view {view:?}");

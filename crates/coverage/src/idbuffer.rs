@@ -1,36 +1,38 @@
-//! Method (a), by ID buffers: each view is cast into an ID buffer at its own resolution, and a sample
+//! Method (a), by ID buffers: each view is rasterised into an ID buffer at its own resolution, and a sample
 //! that meets the criterion's analytic parts is seen when the pixel it projects into shows its surface.
 
-use flyover_render::{IdBuffer, NO_HIT, Scene, cast_pixel, cast_within};
+use flyover_render::{IdBuffer, NO_HIT, Rasterizer, Scene, cast_pixel};
 use glam::DVec3;
 
 use crate::camera::{Camera, Pixel};
 use crate::pass::PassIndex;
 
-/// Per-worker scratch: two bitsets over the pass's triangles — a view's hit triangles, and the triangles
-/// sharing a vertex with them — clear between views, and the list of the latter. Read word by word, a
-/// bitset lists its triangles in increasing order without sorting a buffer's worth of ids.
+/// Per-worker scratch: the rasteriser's buffers, and two bitsets over the pass's triangles — a view's hit
+/// triangles, and the triangles sharing a vertex with them — clear between views. Read word by word, a
+/// bitset lists its triangles in increasing order (in which the neighbours and samples looked up lie
+/// mostly in increasing memory order) without sorting a buffer's worth of ids.
 pub(crate) struct Scratch {
+    raster: Rasterizer,
     hit: Vec<u64>,
     listed: Vec<u64>,
-    candidates: Vec<u32>,
 }
 
 impl Scratch {
     pub(crate) fn new(triangles: usize) -> Self {
         let words = triangles.div_ceil(64);
-        Self { hit: vec![0; words], listed: vec![0; words], candidates: Vec::new() }
+        Self { raster: Rasterizer::new(), hit: vec![0; words], listed: vec![0; words] }
     }
 }
 
-/// Passes to `seen` the samples `camera`'s view sees by its ID buffer, increasing: those of the triangles
-/// sharing a vertex with a triangle some pixel shows (a seen sample's pixel shows its own surface, so its
-/// triangle is such a neighbour), kept when they pass [`Camera::resolve`] and the pixel they project into
-/// [`shows`] them.
+/// Sets in `seen` (one bit per surface sample) the samples `camera`'s view sees by its ID buffer: those of
+/// the triangles sharing a vertex with a triangle some pixel shows (a seen sample's pixel shows its own
+/// surface, so its triangle is such a neighbour), kept when they pass [`Camera::resolve`] and the pixel
+/// they project into [`shows`] them. Samples already set are not looked at again: a worker runs its
+/// views in camera order, and each sees mostly what the one before saw.
 ///
-/// The buffer is cast only up to `far_mm` along `look` ([`far_plane_mm`] is as deep as it can matter); a
-/// pixel it leaves empty that a resolved sample projects into is cast again in full, so every decision is
-/// the one the full buffer gives.
+/// The buffer is rasterised only up to `far_mm` along `look` ([`far_plane_mm`] is as deep as it can
+/// matter); a pixel it leaves empty that a resolved sample projects into is cast in full, so every
+/// decision is the one the full buffer gives.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,
@@ -38,11 +40,12 @@ pub(crate) fn seen_by_view(
     tolerance_mm: f64,
     far_mm: f64,
     scratch: &mut Scratch,
-    mut seen: impl FnMut(u32),
+    seen: &mut [u64],
 ) {
     let view = camera.view();
-    let ids = cast_within(scene, view, far_mm);
-    let candidates = candidates(&ids, scene.mesh().triangles(), index, scratch);
+    let Scratch { raster, hit, listed } = scratch;
+    let ids = raster.ids_within(scene, view, far_mm);
+    mark_candidates(ids, scene.mesh().triangles(), index, [hit, listed]);
     let shown = |(x, y): Pixel| {
         let i = y as usize * camera.width() as usize + x as usize;
         match ids.triangles()[i] {
@@ -50,18 +53,20 @@ pub(crate) fn seen_by_view(
             t => Some((t, ids.depth_mm()[i])),
         }
     };
-    for &t in candidates {
+    drain(listed, |t| {
         let normal = index.normal(t);
         let (held, positions) = index.held(t);
         for (&s, &p) in held.iter().zip(positions) {
-            if camera
-                .resolve(p, normal)
-                .is_some_and(|px| shows(shown(px), camera, px, t, p, normal, tolerance_mm))
+            let (word, mask) = (s as usize / 64, 1u64 << (s % 64));
+            if seen[word] & mask == 0
+                && camera
+                    .resolve(p, normal)
+                    .is_some_and(|px| shows(shown(px), camera, px, t, p, normal, tolerance_mm))
             {
-                seen(s);
+                seen[word] |= mask;
             }
         }
-    }
+    });
 }
 
 /// How deep (along `look`) the ID buffer of `camera`'s view must reach for the pass of `index`. A
@@ -74,21 +79,19 @@ pub(crate) fn far_plane_mm(camera: &Camera, index: &PassIndex) -> f64 {
     camera.max_depth() * (1.0 + 1e-6) + 2.0 * index.longest_edge_mm()
 }
 
-/// The triangles sharing a vertex with a triangle some pixel of `ids` shows, each once, increasing (in id
-/// order the neighbours and samples looked up lie mostly in increasing memory order). Leaves the bitsets
-/// of `scratch` clear.
-fn candidates<'s>(
+/// Sets in `listed` the triangles sharing a vertex with a triangle some pixel of `ids` shows. Leaves
+/// `hit` clear.
+fn mark_candidates(
     ids: &IdBuffer,
     triangles: &[[u32; 3]],
     index: &PassIndex,
-    scratch: &'s mut Scratch,
-) -> &'s [u32] {
+    [hit, listed]: [&mut Vec<u64>; 2],
+) {
     for &t in ids.triangles() {
         if t != NO_HIT {
-            scratch.hit[t as usize / 64] |= 1 << (t % 64);
+            hit[t as usize / 64] |= 1 << (t % 64);
         }
     }
-    let Scratch { hit, listed, candidates } = scratch;
     drain(hit, |t| {
         for &v in &triangles[t as usize] {
             for &u in index.vertex_triangles(v) {
@@ -96,9 +99,6 @@ fn candidates<'s>(
             }
         }
     });
-    candidates.clear();
-    drain(listed, |u| candidates.push(u));
-    candidates
 }
 
 /// Calls `each` with every bit set in `bits`, increasing, and clears them.

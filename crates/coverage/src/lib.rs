@@ -44,16 +44,20 @@
 //! `a`, default 0.5 mm²), each worth `A / n²`. Both methods decide the same criterion for the same
 //! samples; parts 1–3 are the same closed-form test in both, they differ in how they decide part 4:
 //!
-//! - [`Method::IdBuffer`] (a) casts each view's ID buffer (one ray per pixel centre, at the view's
-//!   resolution) and takes the line of sight to be the ray of the pixel `p` projects into: `p` is
-//!   unoccluded when what that pixel shows stands no more than the tolerance in front of `p`'s plane (its
-//!   own triangle, the surface around it, or nothing). Samples are only looked at on the triangles sharing
-//!   a vertex with a triangle some pixel shows (so the mesh must be welded, as the pipeline's are). Cost:
-//!   the view's pixels, plus its visible samples. It differs from (b) only where a pixel straddles a
-//!   silhouette, by less than a pixel on either side. The buffer is cast only as deep as it can matter
-//!   (a far plane at the deepest resolved depth plus two of the mesh's longest edges, see
-//!   `idbuffer::far_plane_mm`), and a pixel left empty that a resolved sample falls in is cast again in
-//!   full, so the answer is the one the full buffer gives, at less cost for views down a long tube.
+//! - [`Method::IdBuffer`] (a) renders each view's ID buffer (per pixel centre the triangle its primary
+//!   ray meets first, at the view's resolution) and takes the line of sight to be the ray of the pixel `p`
+//!   projects into: `p` is unoccluded when what that pixel shows stands no more than the tolerance in
+//!   front of `p`'s plane (its own triangle, the surface around it, or nothing). Samples are only looked
+//!   at on the triangles sharing a vertex with a triangle some pixel shows (so the mesh must be welded, as
+//!   the pipeline's are). It differs from (b) only where a pixel straddles a silhouette, by less than a
+//!   pixel on either side. The buffer is rasterised ([`flyover_render::Rasterizer`]: the triangles in the
+//!   view's frustum into a depth buffer, the same answer per pixel as casting its ray, up to rounding at
+//!   shared edges) rather than cast: a 128² view down the colon has far more pixels than the near
+//!   surface has triangles a pixel wide, so drawing triangles costs a fraction of casting rays. It is
+//!   drawn only as deep as it can matter (a far plane at the deepest resolved depth plus two of the
+//!   mesh's longest edges, see `idbuffer::far_plane_mm`), and a pixel left empty that a resolved sample
+//!   falls in is cast in full, so the answer is the one the full buffer gives. Cost: the triangles in the
+//!   view's frustum up to that plane, plus its visible samples.
 //! - [`Method::Rays`] (b) scans the samples in the region the view can resolve (its pyramid, cut at the
 //!   depth beyond which nothing is resolved) and casts one occlusion ray from the camera to each that
 //!   passes 1–3, which stops just past the sample (a surface beyond it is behind the sample's plane).

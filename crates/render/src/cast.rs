@@ -110,6 +110,32 @@ impl IdBuffer {
         })
     }
 
+    /// A buffer of misses.
+    pub(crate) fn misses(width: u32, height: u32) -> Self {
+        let mut ids =
+            Self { width, height, triangles: Vec::new(), depth_mm: Vec::new(), front_facing: Vec::new() };
+        ids.reset(width, height);
+        ids
+    }
+
+    /// Makes this a `width × height` buffer of misses, keeping the allocations.
+    pub(crate) fn reset(&mut self, width: u32, height: u32) {
+        let pixels = width as usize * height as usize;
+        (self.width, self.height) = (width, height);
+        self.triangles.clear();
+        self.triangles.resize(pixels, NO_HIT);
+        self.depth_mm.clear();
+        self.depth_mm.resize(pixels, f32::INFINITY);
+        self.front_facing.clear();
+        self.front_facing.resize(pixels, false);
+    }
+
+    /// Records `hit` at pixel index `i` (row-major).
+    pub(crate) fn set(&mut self, i: usize, hit: Hit) {
+        (self.triangles[i], self.depth_mm[i], self.front_facing[i]) =
+            (hit.triangle, hit.depth_mm, hit.front_facing);
+    }
+
     /// Every pixel's hit in row-major order, `None` for misses.
     pub fn hits(&self) -> impl Iterator<Item = Option<Hit>> + '_ {
         (0..self.height).flat_map(move |y| (0..self.width).map(move |x| self.hit(x, y)))

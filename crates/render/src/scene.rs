@@ -140,6 +140,49 @@ impl<'m> Scene<'m> {
         Hit { triangle: self.mesh_ids[s], depth_mm: t, front_facing: self.kernel[s].faces(direction) }
     }
 
+    /// The triangle in BVH slot `slot`.
+    pub(crate) fn kernel_triangle(&self, slot: u32) -> &KernelTriangle {
+        &self.kernel[slot as usize]
+    }
+
+    /// Appends to `slots` every BVH slot whose leaf box reaches into the convex region `inside`
+    /// (half-spaces `n · x ≥ c` with `x` relative to `origin`), leaves in BVH order. Boxes are decoded
+    /// padded ([`child_boxes`]), so no triangle that reaches into the region is left out; some that do not
+    /// come along. The order is the traversal's; `stack` is scratch.
+    pub(crate) fn slots_in(
+        &self,
+        origin: [f32; 3],
+        inside: &[([f32; 3], f32)],
+        slots: &mut Vec<u32>,
+        stack: &mut Vec<u32>,
+    ) {
+        stack.clear();
+        stack.push(0);
+        while let Some(index) = stack.pop() {
+            let node = &self.bvh.nodes[index as usize];
+            let (lo, hi, present) = child_boxes(node, origin);
+            let mut reaches = present;
+            for &(n, c) in inside {
+                for child in 0..WIDTH {
+                    // The corner of the box farthest along n.
+                    let mut best = 0.0;
+                    for axis in 0..3 {
+                        best += n[axis] * if n[axis] > 0.0 { hi[axis][child] } else { lo[axis][child] };
+                    }
+                    reaches[child] &= best >= c;
+                }
+            }
+            for child in (0..WIDTH).filter(|&c| reaches[c]) {
+                if node.is_leaf(child) {
+                    let (first, count) = node.child_primitives(child);
+                    slots.extend(first..first + count);
+                } else {
+                    stack.push(node.child_node_index(child));
+                }
+            }
+        }
+    }
+
     /// Nearest `(t, slot)` with `t ≤ max_t` along one ray from `o` along unit `d`, nearest boxes first by
     /// slab tests; or, with [`Stop::AtFirst`], the first such hit met. `(max_t, NO_SLOT)` for none.
     fn trace_ray(&self, o: [f32; 3], d: [f32; 3], max_t: f32, stop: Stop) -> (f32, u32) {
