@@ -8,13 +8,15 @@ use serde::Serialize;
 
 use crate::{Coverage, CoverageError, Patch, PolypSpec};
 
-/// One value per direction of travel.
+/// One value per direction of travel, and one for both together.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Directions<T> {
     /// Rectum to caecum.
     pub antegrade: T,
     /// Caecum to rectum.
     pub retrograde: T,
+    /// Both directions: for coverages, the union of the two.
+    pub both: T,
 }
 
 /// Coverage of one kind of navigation, percent: each direction alone and both together.
@@ -83,10 +85,11 @@ pub struct CoverageReport {
 /// What the report is built from: the coverages of every navigation, one surface, one method.
 #[derive(Clone, Copy, Debug)]
 pub struct ReportInputs<'c, 's> {
-    /// Fly-over at the 0° split.
+    /// Fly-over at the 0° split. The caller has the unions at hand (and a fly-over's two directions
+    /// are often one measurement), so they are given rather than recomputed.
     pub flyover: Directions<&'c Coverage<'s>>,
-    /// Fly-over with the split plane turned by 90°.
-    pub flyover_90: Directions<&'c Coverage<'s>>,
+    /// The union of the fly-over's both directions at 0° and at the split plane turned by 90°.
+    pub flyover_union_0_90: &'c Coverage<'s>,
     /// Fly-through.
     pub flythrough: Directions<&'c Coverage<'s>>,
     /// The navigation whose flagged unseen patches are listed (e.g. the fly-over's union of directions,
@@ -100,23 +103,34 @@ pub struct ReportInputs<'c, 's> {
     pub seconds: f64,
 }
 
-/// Builds `stages.coverage`: the "both" rows and the 0° ∪ 90° union as unions of the directions' coverages.
+/// Builds `stages.coverage` from every navigation's coverages, which must all be of one surface by one
+/// method.
 pub fn coverage_report(inputs: &ReportInputs<'_, '_>) -> Result<CoverageReport, CoverageError> {
     for (name, value) in [("methods_agree_pp", inputs.methods_agree_pp), ("seconds", inputs.seconds)] {
         if !(value.is_finite() && value >= 0.0) {
             return Err(CoverageError::BadParameter { name, value, reason: "must be finite and >= 0" });
         }
     }
-    let percents = |d: &Directions<&Coverage<'_>>| -> Result<DirectionPercents, CoverageError> {
-        Ok(DirectionPercents {
-            antegrade: d.antegrade.percent(),
-            retrograde: d.retrograde.percent(),
-            both: d.antegrade.union(d.retrograde)?.percent(),
-        })
+    let (f, t) = (&inputs.flyover, &inputs.flythrough);
+    for other in [
+        f.retrograde,
+        f.both,
+        t.antegrade,
+        t.retrograde,
+        t.both,
+        inputs.flyover_union_0_90,
+        inputs.patches_of,
+    ] {
+        f.antegrade.check_compatible(other)?;
+        if other.method() != f.antegrade.method() {
+            return Err(CoverageError::Incompatible("measured by different methods"));
+        }
+    }
+    let percents = |d: &Directions<&Coverage<'_>>| DirectionPercents {
+        antegrade: d.antegrade.percent(),
+        retrograde: d.retrograde.percent(),
+        both: d.both.percent(),
     };
-    let flyover_both = inputs.flyover.antegrade.union(inputs.flyover.retrograde)?;
-    let turned_both = inputs.flyover_90.antegrade.union(inputs.flyover_90.retrograde)?;
-    inputs.patches_of.check_compatible(inputs.flyover.antegrade)?;
     let unseen_patches = inputs
         .patches_of
         .flagged_patches()
@@ -143,9 +157,9 @@ pub fn coverage_report(inputs: &ReportInputs<'_, '_>) -> Result<CoverageReport, 
         })
         .collect::<Result<_, CoverageError>>()?;
     Ok(CoverageReport {
-        flyover: percents(&inputs.flyover)?,
-        flythrough: percents(&inputs.flythrough)?,
-        flyover_union_0_90: flyover_both.union(&turned_both)?.percent(),
+        flyover: percents(&inputs.flyover),
+        flythrough: percents(&inputs.flythrough),
+        flyover_union_0_90: inputs.flyover_union_0_90.percent(),
         methods_agree_pp: inputs.methods_agree_pp,
         unseen_patches,
         polyps,

@@ -397,10 +397,12 @@ fn the_report_has_exactly_the_issue_keys_and_unions_for_both() {
     // Every other view stands in for a second split orientation: a coverage of the same surface.
     let (f2, b2) = (measure(&forward[1..]), measure(&backward[1..]));
     let polyps = [PolypSpec { id: 7, center_mm: DVec3::new(RADIUS, 0.0, 50.0), radius_mm: 2.0 }];
+    let (fb, turned) = (f.union(&b).unwrap(), f2.union(&b2).unwrap());
+    let union_0_90 = fb.union(&turned).unwrap();
     let inputs = ReportInputs {
-        flyover: Directions { antegrade: &f, retrograde: &b },
-        flyover_90: Directions { antegrade: &f2, retrograde: &b2 },
-        flythrough: Directions { antegrade: &f, retrograde: &b },
+        flyover: Directions { antegrade: &f, retrograde: &b, both: &fb },
+        flyover_union_0_90: &union_0_90,
+        flythrough: Directions { antegrade: &f, retrograde: &b, both: &fb },
         patches_of: &f,
         polyps: &polyps,
         methods_agree_pp: 0.2,
@@ -445,6 +447,9 @@ fn the_report_has_exactly_the_issue_keys_and_unions_for_both() {
     }
     let bad = ReportInputs { seconds: f64::NAN, ..inputs };
     assert!(matches!(coverage_report(&bad), Err(CoverageError::BadParameter { name: "seconds", .. })));
+    let by_rays = measure_coverage(&surface, &[Pass::whole(&scene, &forward)], Method::Rays).unwrap();
+    let mixed = ReportInputs { flyover_union_0_90: &by_rays, ..inputs };
+    assert!(matches!(coverage_report(&mixed), Err(CoverageError::Incompatible(_))), "methods mixed");
 }
 
 #[test]

@@ -128,9 +128,10 @@ pub(crate) fn measure(
     .map(|(navigation, c)| Ok(ArcProfile { navigation, bins: c.along_centerline(params.arc_bin_mm)? }))
     .collect::<Result<_, PipelineError>>()?;
     let report = coverage_report(&ReportInputs {
-        flyover: Directions { antegrade: &flyover, retrograde: &flyover },
-        flyover_90: Directions { antegrade: &flyover_90, retrograde: &flyover_90 },
-        flythrough: Directions { antegrade: &antegrade, retrograde: &retrograde },
+        // The fly-over's retrograde flight is its antegrade one (see above): both directions are it too.
+        flyover: Directions { antegrade: &flyover, retrograde: &flyover, both: &flyover },
+        flyover_union_0_90: &flyover_union,
+        flythrough: Directions { antegrade: &antegrade, retrograde: &retrograde, both: &both_through },
         // What is left for the reader after both split orientations.
         patches_of: &flyover_union,
         polyps: &polyps,
