@@ -60,6 +60,30 @@ impl Camera {
     }
 }
 
+/// How far a stored direction's length (or two directions' dot product) may stray from 1 (from 0): what
+/// normalising in double precision leaves.
+const UNIT_TOLERANCE: f64 = 1e-9;
+
+/// Rebuilding a camera from stored parts (e.g. a pipeline's cache): the directions are taken as they are,
+/// not normalised again, so a stored camera comes back bit for bit.
+impl Camera {
+    /// A camera from a finite position, unit `look`, unit `up` perpendicular to it, and a field of view in
+    /// (0°, 180°).
+    pub fn from_unit(position: DVec3, look: DVec3, up: DVec3, fov_deg: f64) -> Result<Self, CameraError> {
+        check_fov(fov_deg)?;
+        let unit = |v: DVec3| v.is_finite() && (v.length() - 1.0).abs() <= UNIT_TOLERANCE;
+        if position.is_finite() && unit(look) && unit(up) && look.dot(up).abs() <= UNIT_TOLERANCE {
+            Ok(Self { position, look, up, fov_deg })
+        } else {
+            Err(CameraError::BadCamera {
+                position: position.to_array(),
+                look: look.to_array(),
+                up: up.to_array(),
+            })
+        }
+    }
+}
+
 /// A field of view must be finite and strictly between 0° and 180°.
 pub(crate) fn check_fov(fov_deg: f64) -> Result<(), CameraError> {
     if fov_deg.is_finite() && fov_deg > 0.0 && fov_deg < 180.0 {

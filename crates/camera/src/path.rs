@@ -121,6 +121,9 @@ pub enum CameraError {
         /// Points of the centerline.
         points: usize,
     },
+    /// Parts handed to [`CameraPath::from_parts`] do not make a path.
+    #[error("invalid camera path: {0}")]
+    InvalidPath(String),
     /// Writing the JSON export failed.
     #[error("cannot write cameras to {path}: {source}")]
     Io {
@@ -141,7 +144,8 @@ pub enum Navigation {
     FlyThrough(Direction),
 }
 
-/// A sequence of camera frames along the colon. Only built by [`fly_over`] and [`fly_through`].
+/// A sequence of camera frames along the colon. Only built by [`fly_over`] and [`fly_through`] (or rebuilt
+/// by [`CameraPath::from_parts`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraPath {
     navigation: Navigation,
@@ -177,6 +181,56 @@ impl CameraPath {
     /// Fly-over: the elevation each step would have had without smoothing, mm (empty for a fly-through).
     pub fn raw_elevation_mm(&self) -> &[f64] {
         &self.raw_elevation_mm
+    }
+}
+
+/// Rebuilding a path from stored parts (e.g. a pipeline's cache).
+impl CameraPath {
+    /// A path of `navigation` from its frames, step and elevations ([`Self::frames`], [`Self::step`],
+    /// [`Self::elevation_mm`], [`Self::raw_elevation_mm`]): at least one frame, a step of at least 1, one
+    /// finite, non-negative elevation per frame; a fly-over's frames in pairs (half 1, then half 2 at the
+    /// same centerline point) with one raw elevation per pair, a fly-through's all of its direction, on the
+    /// centerline (elevation 0) and without raw elevations.
+    pub fn from_parts(
+        navigation: Navigation,
+        frames: Vec<Frame>,
+        step: usize,
+        elevation_mm: Vec<f64>,
+        raw_elevation_mm: Vec<f64>,
+    ) -> Result<Self, CameraError> {
+        let bad = |why: String| Err(CameraError::InvalidPath(why));
+        check_step(step)?;
+        if frames.is_empty() || elevation_mm.len() != frames.len() {
+            return bad(format!("{} frames and {} elevations", frames.len(), elevation_mm.len()));
+        }
+        if elevation_mm.iter().chain(&raw_elevation_mm).any(|h| !(h.is_finite() && *h >= 0.0)) {
+            return bad("an elevation is negative or not finite".to_owned());
+        }
+        match navigation {
+            Navigation::FlyOver => {
+                let paired = frames.len().is_multiple_of(2)
+                    && frames.chunks_exact(2).all(|pair| {
+                        pair[0].view == View::FlyOver { half: 1 }
+                            && pair[1].view == View::FlyOver { half: 2 }
+                            && pair[0].centerline_index == pair[1].centerline_index
+                    });
+                if !paired || raw_elevation_mm.len() != frames.len() / 2 {
+                    return bad(
+                        "fly-over frames must come in pairs, half 1 then half 2, one raw elevation each"
+                            .to_owned(),
+                    );
+                }
+            }
+            Navigation::FlyThrough(direction) => {
+                let along = frames.iter().all(|f| f.view == View::FlyThrough { direction });
+                if !along || elevation_mm.iter().any(|&h| h != 0.0) || !raw_elevation_mm.is_empty() {
+                    return bad(format!(
+                        "fly-through {direction:?} frames must all be {direction:?}, on the centerline"
+                    ));
+                }
+            }
+        }
+        Ok(Self { navigation, frames, step, elevation_mm, raw_elevation_mm })
     }
 }
 

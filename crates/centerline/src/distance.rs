@@ -175,8 +175,8 @@ impl DistanceField {
         self.lumen.layout()
     }
 
-    /// `D` on the lumen voxels, in the order of [`Self::layout`]'s runs.
-    pub(crate) fn lumen_values(&self) -> &[f32] {
+    /// `D` on the lumen voxels, run by run along `i`, rows in memory order (`j`, then `k`).
+    pub fn lumen_values(&self) -> &[f32] {
         self.lumen.values()
     }
 }
@@ -187,25 +187,95 @@ impl DistanceField {
 /// ones are listed in its stats), so the field is that component's. Runs in parallel over grid lines, on
 /// the lumen voxels only; the result does not depend on the thread count.
 pub fn distance_field(lumen: &LumenMask) -> Result<DistanceField, CenterlineError> {
-    let bbox = lumen.stats().bbox;
-    let dims: [usize; 3] = std::array::from_fn(|a| bbox.max[a] - bbox.min[a] + 3);
-    if dims.iter().try_fold(1u64, |n, &d| n.checked_mul(d as u64)).is_none_or(|n| n > u64::from(u32::MAX)) {
-        return Err(CenterlineError::GridTooLarge { dims });
-    }
-    let source_offset: [i64; 3] = std::array::from_fn(|a| bbox.min[a] as i64 - 1);
-    let mask = lumen.mask();
-    let spacing = mask.geometry().spacing();
-    let origin = mask.geometry().index_to_physical(DVec3::from_array(source_offset.map(|o| o as f64)));
-    let geometry = Geometry::new(origin, spacing, mask.geometry().direction())
-        .expect("a grid shifted inside a valid geometry stays valid");
-
-    let h2 = spacing.to_array().map(|h| h * h);
-    let mut rows = passes::along_i(mask, bbox.min, dims, h2[0]);
+    let crop = Crop::of(lumen)?;
+    let mut rows = crop.squared_along_i(lumen);
+    let h2 = crop.geometry.spacing().to_array().map(|h| h * h);
     passes::along_j(&mut rows, h2[1]);
     let stats = passes::along_k(&mut rows, h2[2], f32::sqrt);
-    let [ni, nj, _] = dims;
+    let [ni, nj, _] = crop.dims;
     let max_voxel = [stats.offset % ni, (stats.offset / ni) % nj, stats.offset / (ni * nj)];
-    Ok(DistanceField { geometry, source_offset, lumen: rows, max_voxel })
+    Ok(DistanceField { geometry: crop.geometry, source_offset: crop.source_offset, lumen: rows, max_voxel })
+}
+
+/// The cropped grid of a lumen: its bounding box plus a one-voxel margin.
+struct Crop {
+    geometry: Geometry,
+    source_offset: [i64; 3],
+    dims: [usize; 3],
+}
+
+impl Crop {
+    fn of(lumen: &LumenMask) -> Result<Self, CenterlineError> {
+        let bbox = lumen.stats().bbox;
+        let dims: [usize; 3] = std::array::from_fn(|a| bbox.max[a] - bbox.min[a] + 3);
+        if dims.iter().try_fold(1u64, |n, &d| n.checked_mul(d as u64)).is_none_or(|n| n > u64::from(u32::MAX))
+        {
+            return Err(CenterlineError::GridTooLarge { dims });
+        }
+        let source_offset: [i64; 3] = std::array::from_fn(|a| bbox.min[a] as i64 - 1);
+        let mask = lumen.mask();
+        let origin = mask.geometry().index_to_physical(DVec3::from_array(source_offset.map(|o| o as f64)));
+        let geometry = Geometry::new(origin, mask.geometry().spacing(), mask.geometry().direction())
+            .expect("a grid shifted inside a valid geometry stays valid");
+        Ok(Self { geometry, source_offset, dims })
+    }
+
+    /// The lumen's runs on the cropped grid, with the first pass (squared distances along `i`) done.
+    fn squared_along_i(&self, lumen: &LumenMask) -> LumenRows {
+        let h = self.geometry.spacing().x;
+        passes::along_i(lumen.mask(), lumen.stats().bbox.min, self.dims, h * h)
+    }
+}
+
+/// Rebuilding a field from stored values (e.g. a pipeline's cache): the layout follows from the lumen
+/// mask the field was computed from, so only the values need storing.
+impl DistanceField {
+    /// The field of `lumen` with the given value of `D` on each lumen voxel, in the order of
+    /// [`Self::lumen_values`]; every value must be finite and positive, as [`distance_field`] makes them.
+    pub fn from_lumen_values(lumen: &LumenMask, values: Vec<f32>) -> Result<Self, CenterlineError> {
+        let bad = |why: String| Err(CenterlineError::InvalidDistanceField(why));
+        let crop = Crop::of(lumen)?;
+        let mut rows = crop.squared_along_i(lumen);
+        if values.len() != rows.values().len() {
+            return bad(format!("{} values for a lumen of {} voxels", values.len(), rows.values().len()));
+        }
+        if let Some(n) = values.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+            return bad(format!("value {n} is {}, not finite and positive", values[n]));
+        }
+        let (_, slices) = rows.slices_mut();
+        let mut rest = values.as_slice();
+        for (_, chunk) in slices {
+            let (head, tail) = rest.split_at(chunk.len());
+            chunk.copy_from_slice(head);
+            rest = tail;
+        }
+        let max_voxel = farthest_from_wall(&rows);
+        Ok(DistanceField {
+            geometry: crop.geometry,
+            source_offset: crop.source_offset,
+            lumen: rows,
+            max_voxel,
+        })
+    }
+}
+
+/// The voxel with the largest value, the first in memory order on ties ([`passes::along_k`]'s choice).
+fn farthest_from_wall(rows: &LumenRows) -> [usize; 3] {
+    let layout = rows.layout();
+    let [_, nj, nk] = layout.dims();
+    let mut best: Option<(f32, [usize; 3])> = None;
+    for k in 0..nk {
+        for j in 0..nj {
+            for run in layout.row(j, k) {
+                for (i, &d) in run.span().zip(&rows.values()[run.values()]) {
+                    if best.is_none_or(|(max, _)| d > max) {
+                        best = Some((d, [i, j, k]));
+                    }
+                }
+            }
+        }
+    }
+    best.map_or([0; 3], |(_, at)| at)
 }
 
 #[cfg(test)]

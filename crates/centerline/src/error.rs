@@ -62,6 +62,9 @@ pub enum CenterlineError {
     /// Points handed to [`crate::Centerline::new`] (or derived from them) break an invariant.
     #[error("invalid centerline: {0}")]
     InvalidCenterline(String),
+    /// Values handed to [`crate::DistanceField::from_lumen_values`] do not fit the lumen or are not distances.
+    #[error("invalid distance field: {0}")]
+    InvalidDistanceField(String),
     /// A truth polyline handed to [`crate::error_vs_truth`] cannot be compared with.
     #[error("invalid truth centerline: {0}")]
     InvalidTruth(String),

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use flyover_phantom::{PhantomParams, Preset};
-use flyover_pipeline::{Input, RenderStageParams, StageParams};
+use flyover_pipeline::{Input, RenderStageParams, Stage, StageParams};
 use flyover_volume::Seed;
 use glam::DVec3;
 
@@ -19,11 +19,45 @@ pub(crate) struct Cli {
     pub(crate) command: Command,
 }
 
-/// The subcommands.
+/// The subcommands. Each stage's subcommand runs the pipeline up to and including that stage in `--out`,
+/// taking every earlier stage that `--out`'s cache holds for the same input and options from there.
 #[derive(Debug, Subcommand)]
 pub(crate) enum Command {
     /// Run every stage on a scan or a built-in phantom and write the outputs, report.json and report.html.
     Run(RunArgs),
+    /// Segment the lumen: writes volume.nii.gz, mask.nii.gz (and truth.json for a phantom).
+    Segment(RunArgs),
+    /// ... then the distance field and the centerline: centerline.csv, centerline.mrk.json.
+    Centerline(RunArgs),
+    /// ... then the surface: colon.obj, colon.stl.
+    Mesh(RunArgs),
+    /// ... then the ring labels: colon.glb.
+    Rings(RunArgs),
+    /// ... then the split into two halves: halves.glb.
+    Split(RunArgs),
+    /// ... then the camera paths: cameras*.json, and report.json.
+    Camera(RunArgs),
+    /// ... then the still frames and the animation: frames/*.png, flyover.gif, report.json.
+    Render(RunArgs),
+    /// ... then coverage: coverage*.glb, coverage_along.csv, report.json (everything but report.html).
+    Coverage(RunArgs),
+}
+
+impl Command {
+    /// The options, and the last stage to run (`None`: the whole run, with report.html).
+    pub(crate) fn split(&self) -> (&RunArgs, Option<Stage>) {
+        match self {
+            Command::Run(args) => (args, None),
+            Command::Segment(args) => (args, Some(Stage::Segment)),
+            Command::Centerline(args) => (args, Some(Stage::Centerline)),
+            Command::Mesh(args) => (args, Some(Stage::Mesh)),
+            Command::Rings(args) => (args, Some(Stage::Rings)),
+            Command::Split(args) => (args, Some(Stage::Split)),
+            Command::Camera(args) => (args, Some(Stage::Camera)),
+            Command::Render(args) => (args, Some(Stage::Render)),
+            Command::Coverage(args) => (args, Some(Stage::Coverage)),
+        }
+    }
 }
 
 /// A built-in phantom preset.
@@ -35,7 +69,7 @@ pub(crate) enum PresetArg {
     Clinical,
 }
 
-/// `flyover run`.
+/// The input and stage options of `flyover run` and of every stage's subcommand.
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {
     /// The scan, in HU: .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, or a folder holding one DICOM CT series.
@@ -82,7 +116,8 @@ pub(crate) struct RunArgs {
     /// Do not measure coverage.
     #[arg(long)]
     pub(crate) no_coverage: bool,
-    /// The output folder (created if missing; files in it are replaced).
+    /// The output folder (created if missing; files in it are replaced). Its `cache` folder keeps every
+    /// stage's artifact, reused by the next run with the same input and options up to that stage.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub(crate) out: PathBuf,
     /// No progress and no final table: only errors.
@@ -208,8 +243,20 @@ mod tests {
 
     fn run_args(args: &[&str]) -> Result<RunArgs, clap::Error> {
         let cli = Cli::try_parse_from(["flyover", "run"].iter().chain(args))?;
-        let Command::Run(run) = cli.command;
-        Ok(run)
+        match cli.command {
+            Command::Run(run) => Ok(run),
+            other => panic!("parsed `run` as {other:?}"),
+        }
+    }
+
+    #[test]
+    fn every_stage_has_its_subcommand_with_the_run_options() {
+        for stage in Stage::ALL {
+            let cli = Cli::try_parse_from(["flyover", stage.name(), "--fov-deg", "70"]).unwrap();
+            let (args, until) = cli.command.split();
+            assert_eq!(until, Some(stage));
+            assert_eq!(args.stage_params().fly_over.fov_deg, 70.0);
+        }
     }
 
     #[test]

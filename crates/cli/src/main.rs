@@ -1,6 +1,7 @@
 //! `flyover`: the command line of the virtual fly-over. `flyover run` reads a scan (or makes a phantom),
 //! runs every stage with a spinner per stage, writes the outputs, `report.json` and `report.html`, and
-//! ends with a table of stage timings, peak memory and coverage. Errors: one line naming what failed and
+//! ends with a table of stage timings, peak memory and coverage; `flyover segment|centerline|…|coverage`
+//! run the stages up to that one. Every stage's artifact is cached in the output folder and reused. Errors: one line naming what failed and
 //! why, then any further causes, and a non-zero exit code.
 
 mod args;
@@ -14,13 +15,12 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use crate::args::{Cli, Command};
+use crate::args::Cli;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let outcome = match &cli.command {
-        Command::Run(args) => run::run(args),
-    };
+    let (args, until) = cli.command.split();
+    let outcome = run::run(args, until);
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {

@@ -12,6 +12,8 @@ pub(crate) struct Progress {
     current: Option<Step>,
     /// Finished steps: name and seconds, in order.
     finished: Vec<(&'static str, f64)>,
+    /// Whether the current step came from the cache.
+    cached: bool,
 }
 
 struct Step {
@@ -23,7 +25,12 @@ struct Step {
 impl Progress {
     /// Spinners drawn on stderr unless `quiet` or stderr is not a terminal (a log, a pipe, a test).
     pub(crate) fn new(quiet: bool) -> Self {
-        Self { visible: !quiet && std::io::stderr().is_terminal(), current: None, finished: Vec::new() }
+        Self {
+            visible: !quiet && std::io::stderr().is_terminal(),
+            current: None,
+            finished: Vec::new(),
+            cached: false,
+        }
     }
 
     /// Ends the current step, if any, and starts `name`.
@@ -42,12 +49,21 @@ impl Progress {
         self.current = Some(Step { name, started: Instant::now(), bar });
     }
 
+    /// Marks the current step as loaded from the cache.
+    pub(crate) fn loaded(&mut self, name: &'static str) {
+        if let Some(step) = &self.current {
+            step.bar.set_message(format!("{} (cache)", label(name)));
+            self.cached = true;
+        }
+    }
+
     /// Ends the current step, leaving its line with its time.
     pub(crate) fn finish(&mut self) {
         if let Some(step) = self.current.take() {
             let seconds = step.started.elapsed().as_secs_f64();
             step.bar.set_style(ProgressStyle::with_template("✓ {msg}").expect("the template is valid"));
-            step.bar.finish_with_message(format!("{:<14} {seconds:>8.2} s", label(step.name)));
+            let from = if std::mem::take(&mut self.cached) { "  (from the cache)" } else { "" };
+            step.bar.finish_with_message(format!("{:<14} {seconds:>8.2} s{from}", label(step.name)));
             self.finished.push((step.name, seconds));
         }
     }
@@ -59,9 +75,10 @@ impl Progress {
         }
     }
 
-    /// Wall time of a finished step, s.
+    /// Wall time of a finished step, s, summed over its repeats (`write` follows every stage).
     pub(crate) fn seconds(&self, name: &str) -> Option<f64> {
-        self.finished.iter().find(|(n, _)| *n == name).map(|(_, s)| *s)
+        let times = self.finished.iter().filter(|(n, _)| *n == name).map(|(_, s)| *s);
+        times.reduce(|a, b| a + b)
     }
 }
 

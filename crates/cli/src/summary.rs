@@ -16,6 +16,8 @@ pub(crate) struct Timing {
     pub(crate) stage: &'static str,
     /// Wall time, s.
     pub(crate) seconds: f64,
+    /// Whether the stage came from the cache (`stages.<stage>.cached`).
+    pub(crate) cached: bool,
 }
 
 /// `stages.<stage>.seconds` of every stage in `report` that ran, in pipeline order.
@@ -24,7 +26,8 @@ pub(crate) fn stage_timings(report: &Value) -> Vec<Timing> {
         .iter()
         .filter_map(|&stage| {
             let seconds = report["stages"][stage]["seconds"].as_f64()?;
-            Some(Timing { stage, seconds })
+            let cached = report["stages"][stage]["cached"].as_bool().unwrap_or(false);
+            Some(Timing { stage, seconds, cached })
         })
         .collect()
 }
@@ -50,11 +53,13 @@ pub(crate) fn format_bytes(bytes: u64) -> String {
     }
 }
 
-/// The timing table: the CLI's `load` first, then the stages, `write` and the total, then peak memory.
+/// The timing table: the CLI's `load` first, then the stages (those loaded from the cache marked), `write`
+/// and the total, then peak memory.
 pub(crate) fn timing_table(rows: &[Timing], total_seconds: f64, peak_bytes: Option<u64>) -> String {
     let mut s = String::from("stage              seconds\n");
     for row in rows {
-        let _ = writeln!(s, "{:<16} {:>9.3}", row.stage, row.seconds);
+        let from = if row.cached { "  (from the cache)" } else { "" };
+        let _ = writeln!(s, "{:<16} {:>9.3}{from}", row.stage, row.seconds);
     }
     let _ = writeln!(s, "{:<16} {total_seconds:>9.3}", "total");
     let peak = peak_bytes.map_or_else(|| "unknown (no /proc/self/status)".to_owned(), format_bytes);
@@ -89,7 +94,7 @@ mod tests {
     #[test]
     fn timings_follow_pipeline_order_and_skip_stages_that_did_not_run() {
         let report = serde_json::json!({ "stages": {
-            "camera": { "seconds": 0.5 }, "segment": { "seconds": 1.25, "voxels": 3 },
+            "camera": { "seconds": 0.5, "cached": true }, "segment": { "seconds": 1.25, "voxels": 3 },
             "mesh": { "seconds": 2.0 }, "coverage": { "flyover": {} } } });
         let rows = stage_timings(&report);
         let names: Vec<_> = rows.iter().map(|r| r.stage).collect();
@@ -97,6 +102,7 @@ mod tests {
         assert_eq!(rows[0].seconds, 1.25);
         let table = timing_table(&rows, 4.0, Some(3 * 1024 * 1024));
         assert!(table.contains("segment              1.250\n"), "{table}");
+        assert!(table.contains("camera               0.500  (from the cache)\n"), "{table}");
         assert!(table.contains("total                4.000\n"), "{table}");
         assert!(table.ends_with("peak memory (VmHWM): 3.0 MiB\n"), "{table}");
     }

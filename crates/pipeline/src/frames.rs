@@ -81,6 +81,8 @@ pub struct RenderReport {
     pub seconds: f64,
     /// Building the BVHs of the whole surface and of the halves, s: shared with the coverage stage.
     pub bvh_seconds: f64,
+    /// Always false: frames are not cached (nothing downstream reads them, and they are written out).
+    pub cached: bool,
 }
 
 /// Renders the chosen frames of the fly-over (against its halves) and of both fly-throughs (against the
@@ -132,6 +134,7 @@ pub(crate) fn render_frames(
         rays_per_second: total.rays_per_second,
         seconds: started.elapsed().as_secs_f64(),
         bvh_seconds: scenes.seconds,
+        cached: false,
     };
     Ok(Rendered { stills, animation, animation_delay_ms: params.animation_delay_ms, report })
 }

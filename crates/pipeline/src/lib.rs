@@ -18,6 +18,7 @@
 // ask to box large variants would only add indirection.
 #![allow(clippy::large_enum_variant, clippy::result_large_err)]
 
+pub mod cache;
 mod coverage;
 mod frames;
 mod outputs;
@@ -26,6 +27,7 @@ mod report;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use cache::{Artifact, CacheError, Key, KeyChain, Lookup, Payload, Store};
 use flyover_camera::{CameraPath, Direction, FlyOverParams, FlyThroughParams};
 use flyover_centerline::{Centerline, CenterlineParams, DistanceField};
 use flyover_mesh::{MeshParams, SurfaceMesh};
@@ -37,10 +39,11 @@ use flyover_volume::{LumenMask, SegmentParams, Volume};
 
 pub use coverage::{ArcProfile, CoverageOutcome, CoverageStageParams};
 pub use frames::{RenderReport, RenderStageParams, Rendered, Still};
+use outputs::output_error;
 pub use outputs::write_outputs;
 pub use report::{
-    CameraReport, CenterlineReport, InputReport, MeshReport, Report, RingsReport, SegmentReport, SplitReport,
-    StageReports, TruthError,
+    CacheNote, CacheReport, CameraReport, CenterlineReport, InputReport, MeshReport, Report, RingsReport,
+    SegmentReport, SplitReport, StageReports, TruthError,
 };
 
 /// What the pipeline runs on.
@@ -103,8 +106,8 @@ impl StageParams {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PipelineError {
-    /// The input scan could not be read.
-    #[error("cannot read scan {path}: {source}")]
+    /// The input scan could not be read (the reader's message names the file).
+    #[error("cannot read the scan: {source}")]
     Input {
         /// The file.
         path: PathBuf,
@@ -141,6 +144,9 @@ pub enum PipelineError {
     /// Coverage could not be measured.
     #[error("coverage: {0}")]
     Coverage(#[from] flyover_coverage::CoverageError),
+    /// The cache could not be written.
+    #[error("{0}")]
+    Cache(#[from] CacheError),
     /// An output could not be written.
     #[error("cannot write {path}: {message}")]
     Output {
@@ -218,6 +224,80 @@ pub enum StageEvent {
     /// `centerline`, `mesh`, `rings`, `split`, `camera`, `scenes` (the BVHs render and coverage share),
     /// `render`, `coverage`; the last three only when they run.
     Started(&'static str),
+    /// The stage that started last came from the cache instead of being computed.
+    Loaded(&'static str),
+    /// A run in a folder writes the outputs of the stage that finished last.
+    Writing(&'static str),
+}
+
+/// The stages, in pipeline order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Stage {
+    /// Lumen segmentation.
+    Segment,
+    /// Distance field and centerline.
+    Centerline,
+    /// Surface extraction.
+    Mesh,
+    /// Ring labels.
+    Rings,
+    /// The two halves.
+    Split,
+    /// Camera paths.
+    Camera,
+    /// Still frames and the animation.
+    Render,
+    /// Coverage of every navigation.
+    Coverage,
+}
+
+impl Stage {
+    /// Every stage, in order.
+    pub const ALL: [Stage; 8] = [
+        Stage::Segment,
+        Stage::Centerline,
+        Stage::Mesh,
+        Stage::Rings,
+        Stage::Split,
+        Stage::Camera,
+        Stage::Render,
+        Stage::Coverage,
+    ];
+
+    /// Its name in `report.json`, the cache and the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Segment => "segment",
+            Stage::Centerline => "centerline",
+            Stage::Mesh => "mesh",
+            Stage::Rings => "rings",
+            Stage::Split => "split",
+            Stage::Camera => "camera",
+            Stage::Render => "render",
+            Stage::Coverage => "coverage",
+        }
+    }
+}
+
+/// How one stage of a run went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StageOutcome {
+    /// The stage.
+    pub stage: Stage,
+    /// Whether its artifact came from the cache.
+    pub cached: bool,
+    /// Wall time, s: to compute it, or to load it.
+    pub seconds: f64,
+}
+
+/// A run in an output folder ([`run_in_folder`]).
+pub struct FolderRun {
+    /// The stages that ran, in order.
+    pub stages: Vec<StageOutcome>,
+    /// What the cache said: entries that were stale, corrupt or left-over files removed.
+    pub cache_notes: Vec<CacheNote>,
+    /// The whole run, once it got as far as the cameras (earlier stops have no report).
+    pub run: Option<Run>,
 }
 
 /// Runs every stage in memory; nothing is written (see [`write_outputs`]).
@@ -231,112 +311,345 @@ pub fn run_stages_observed(
     params: &StageParams,
     observe: &mut dyn FnMut(StageEvent),
 ) -> Result<Run, PipelineError> {
-    observe(StageEvent::Started("load"));
-    let source = load(input)?;
-    let input_report = InputReport::new(&source);
-    observe(StageEvent::Started("segment"));
-    let (lumen, seconds) = timed(|| flyover_volume::segment(source.scan(), &params.segment));
-    let lumen = lumen?;
-    let segment = SegmentReport::new(&lumen, seconds);
+    let mut driver = Driver { folder: None, observe, outcomes: Vec::new(), notes: Vec::new() };
+    let run = driver.run(input, params, Stage::Coverage)?;
+    Ok(run.expect("a run up to the last stage reaches the cameras"))
+}
 
-    observe(StageEvent::Started("centerline"));
-    let (distance, distance_s) = timed(|| flyover_centerline::distance_field(&lumen));
-    let distance = distance?;
-    let (centerline, path_s) =
-        timed(|| flyover_centerline::extract_centerline(&distance, &params.centerline));
-    let centerline = centerline?;
-    let truth = source.phantom().map(|p| &p.truth);
-    let centerline_report = CenterlineReport::new(&centerline, truth, distance_s, path_s)?;
+/// Runs the stages up to and including `until` in the folder `out`: each stage's artifact is taken from
+/// `out/cache` when an entry made from the same input and parameters is there and sound, and otherwise
+/// computed and stored there as soon as it is done; each stage's outputs are written as it finishes,
+/// and `report.json` last, once the run has reached the cameras. A stale or corrupt entry is recomputed
+/// and noted (in [`FolderRun::cache_notes`] and `report.json`'s `cache`); temporary files that a killed
+/// run left behind are removed first, and so is an earlier `report.json`, whose presence says the
+/// outputs beside it are complete.
+pub fn run_in_folder(
+    input: &Input,
+    params: &StageParams,
+    out: &Path,
+    until: Stage,
+    observe: &mut dyn FnMut(StageEvent),
+) -> Result<FolderRun, PipelineError> {
+    let store = Store::new(out);
+    let mut notes = Vec::new();
+    for dir in [out, &out.join("frames"), store.dir()] {
+        let removed = flyover_volume::remove_stale_temporaries(dir).map_err(|e| output_error(dir, &e))?;
+        notes.extend(removed.into_iter().map(|path| CacheNote {
+            stage: None,
+            file: path.display().to_string(),
+            problem: "a temporary file left by an interrupted write: removed".to_owned(),
+        }));
+    }
+    let report = out.join("report.json");
+    match std::fs::remove_file(&report) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(output_error(&report, &e)),
+        _ => {}
+    }
+    let mut driver = Driver { folder: Some((store, out)), observe, outcomes: Vec::new(), notes };
+    let mut run = driver.run(input, params, until)?;
+    let cache_notes = driver.notes;
+    if let Some(run) = &mut run {
+        run.report.cache = Some(CacheReport { notes: cache_notes.clone() });
+        outputs::write_report(run, out)?;
+    }
+    Ok(FolderRun { stages: driver.outcomes, cache_notes, run })
+}
 
-    observe(StageEvent::Started("mesh"));
-    let (extraction, seconds) = timed(|| flyover_mesh::extract(source.scan(), &lumen, &params.mesh));
-    let extraction = extraction?;
-    let mesh_report = MeshReport::new(&extraction, seconds);
-    let mesh = extraction.mesh;
+/// Runs every stage in the folder `out_dir`, reusing and filling its cache ([`run_in_folder`]), and
+/// writes every output; returns the run.
+pub fn run(input: &Input, params: &StageParams, out_dir: &Path) -> Result<Run, PipelineError> {
+    let folder = run_in_folder(input, params, out_dir, Stage::Coverage, &mut |_| {})?;
+    Ok(folder.run.expect("a run up to the last stage reaches the cameras"))
+}
 
-    observe(StageEvent::Started("rings"));
-    let (rings, seconds) =
-        timed(|| flyover_rings::assign_rings(&mesh, &centerline, &distance, &params.rings));
-    let rings = rings?;
-    let rings_report = RingsReport { stats: flyover_rings::stats(&rings), seconds };
+/// Runs the stages for [`run_stages_observed`] (in memory) and [`run_in_folder`] (with the cache and the
+/// outputs).
+struct Driver<'a> {
+    /// The cache and the output folder, for a run in a folder.
+    folder: Option<(Store, &'a Path)>,
+    observe: &'a mut dyn FnMut(StageEvent),
+    outcomes: Vec<StageOutcome>,
+    notes: Vec<CacheNote>,
+}
 
-    observe(StageEvent::Started("split"));
-    let (halves, seconds) = timed(|| flyover_split::split(&mesh, &centerline, &rings, &params.split));
-    let halves = halves?;
-    let split_report = SplitReport { stats: flyover_split::stats(&halves), seconds };
+impl Driver<'_> {
+    fn run(
+        &mut self,
+        input: &Input,
+        params: &StageParams,
+        until: Stage,
+    ) -> Result<Option<Run>, PipelineError> {
+        (self.observe)(StageEvent::Started("load"));
+        let source = load(input)?;
+        let keys = self.folder.as_ref().map(|_| KeyChain::new(input, &source, params));
+        let key = |pick: fn(&KeyChain) -> &Key| keys.as_ref().map(pick);
+        let input_report = InputReport::new(&source);
+        let truth = source.phantom().map(|p| &p.truth);
 
-    observe(StageEvent::Started("camera"));
-    let started = Instant::now();
-    let fly_over = flyover_camera::fly_over(&centerline, &halves, &rings, &params.fly_over)?;
-    let fly_through = [Direction::Antegrade, Direction::Retrograde].map(|direction| {
-        flyover_camera::fly_through(
-            &centerline,
-            &halves,
-            &FlyThroughParams { direction, ..params.fly_through },
-        )
-    });
-    let [antegrade, retrograde] = fly_through;
-    let fly_through = [antegrade?, retrograde?];
-    let camera_report = CameraReport {
-        navigations: [&fly_over, &fly_through[0], &fly_through[1]].map(flyover_camera::stats).to_vec(),
-        seconds: started.elapsed().as_secs_f64(),
-    };
-
-    let (rendered, coverage) = if params.render.is_some() || params.coverage.is_some() {
-        observe(StageEvent::Started("scenes"));
-        let (scenes, seconds) = timed(|| Scenes::new(&mesh, &halves));
-        let scenes = Scenes { seconds, ..scenes? };
-        if params.render.is_some() {
-            observe(StageEvent::Started("render"));
+        let (lumen, seconds, cached) = self.stage(
+            Stage::Segment,
+            key(|k| &k.segment),
+            || Ok(flyover_volume::segment(source.scan(), &params.segment)?),
+            |payload| match payload {
+                Payload::Segment(lumen) if same_grid(lumen.mask(), source.scan()) => Ok(lumen),
+                _ => Err("the mask is not on the scan's grid".to_owned()),
+            },
+            |lumen| Artifact::Segment(lumen),
+        )?;
+        let segment = SegmentReport::new(&lumen, seconds, cached);
+        self.write(Stage::Segment, |dir| outputs::write_segment(dir, &source, &lumen))?;
+        if until == Stage::Segment {
+            return Ok(None);
         }
-        let rendered =
-            params.render.map(|p| frames::render_frames(&scenes, &fly_over, &fly_through, &p)).transpose()?;
-        let inputs = coverage::CoverageInputs {
-            scenes: &scenes,
-            mesh: &mesh,
-            centerline: &centerline,
-            rings: &rings,
-            halves: &halves,
-            fly_over: &fly_over,
-            fly_through: &fly_through,
-            split: &params.split,
-            fly_over_params: &params.fly_over,
-            truth,
+
+        let ((distance, centerline, distance_s), seconds, cached) = self.stage(
+            Stage::Centerline,
+            key(|k| &k.centerline),
+            || {
+                let (distance, distance_s) = timed(|| flyover_centerline::distance_field(&lumen));
+                let distance = distance?;
+                let centerline = flyover_centerline::extract_centerline(&distance, &params.centerline)?;
+                Ok((distance, centerline, distance_s))
+            },
+            |payload| match payload {
+                Payload::Centerline { distance_values, centerline } => {
+                    let distance = DistanceField::from_lumen_values(&lumen, distance_values);
+                    Ok((distance.map_err(|e| e.to_string())?, centerline, 0.0))
+                }
+                _ => Err(WRONG_PAYLOAD.to_owned()),
+            },
+            |(distance, centerline, _)| Artifact::Centerline { distance, centerline },
+        )?;
+        let centerline_report = CenterlineReport::new(&centerline, truth, distance_s, seconds, cached)?;
+        self.write(Stage::Centerline, |dir| outputs::write_centerline(dir, &centerline))?;
+        if until == Stage::Centerline {
+            return Ok(None);
+        }
+
+        let (extraction, seconds, cached) = self.stage(
+            Stage::Mesh,
+            key(|k| &k.mesh),
+            || Ok(flyover_mesh::extract(source.scan(), &lumen, &params.mesh)?),
+            |payload| match payload {
+                Payload::Mesh(extraction) => Ok(extraction),
+                _ => Err(WRONG_PAYLOAD.to_owned()),
+            },
+            |e| Artifact::Mesh { mesh: &e.mesh, dropped: e.dropped },
+        )?;
+        let mesh_report = MeshReport::new(&extraction, seconds, cached);
+        let mesh = extraction.mesh;
+        self.write(Stage::Mesh, |dir| outputs::write_mesh(dir, &mesh))?;
+        if until == Stage::Mesh {
+            return Ok(None);
+        }
+
+        let (rings, seconds, cached) = self.stage(
+            Stage::Rings,
+            key(|k| &k.rings),
+            || Ok(flyover_rings::assign_rings(&mesh, &centerline, &distance, &params.rings)?),
+            |payload| match payload {
+                Payload::Rings { points, guard } => {
+                    Rings::from_points(&mesh, &centerline, points, guard).map_err(|e| e.to_string())
+                }
+                _ => Err(WRONG_PAYLOAD.to_owned()),
+            },
+            |rings| Artifact::Rings(rings),
+        )?;
+        let rings_report = RingsReport { stats: flyover_rings::stats(&rings), seconds, cached };
+        self.write(Stage::Rings, |dir| outputs::write_rings(dir, &mesh, &rings))?;
+        if until == Stage::Rings {
+            return Ok(None);
+        }
+
+        let (halves, seconds, cached) = self.stage(
+            Stage::Split,
+            key(|k| &k.split),
+            || Ok(flyover_split::split(&mesh, &centerline, &rings, &params.split)?),
+            |payload| match payload {
+                Payload::Split(cut) => Halves::from_parts(&mesh, &centerline, &rings, &params.split, cut)
+                    .map_err(|e| e.to_string()),
+                _ => Err(WRONG_PAYLOAD.to_owned()),
+            },
+            |halves| Artifact::Split(halves),
+        )?;
+        let split_report = SplitReport { stats: flyover_split::stats(&halves), seconds, cached };
+        self.write(Stage::Split, |dir| outputs::write_split(dir, &halves))?;
+        if until == Stage::Split {
+            return Ok(None);
+        }
+
+        let ((fly_over, fly_through), seconds, cached) = self.stage(
+            Stage::Camera,
+            key(|k| &k.camera),
+            || cameras(&centerline, &halves, &rings, params),
+            |payload| match payload {
+                Payload::Camera { fly_over, fly_through } => Ok((fly_over, fly_through)),
+                _ => Err(WRONG_PAYLOAD.to_owned()),
+            },
+            |(fly_over, fly_through)| Artifact::Camera { fly_over, fly_through },
+        )?;
+        let camera_report = CameraReport {
+            navigations: [&fly_over, &fly_through[0], &fly_through[1]].map(flyover_camera::stats).to_vec(),
+            seconds,
+            cached,
         };
-        if params.coverage.is_some() {
-            observe(StageEvent::Started("coverage"));
-        }
-        let coverage = params.coverage.map(|p| coverage::measure(&inputs, &p)).transpose()?;
-        (rendered, coverage)
-    } else {
-        (None, None)
-    };
+        self.write(Stage::Camera, |dir| outputs::write_cameras(dir, &fly_over, &fly_through))?;
 
-    let stages = StageReports {
-        segment,
-        centerline: centerline_report,
-        mesh: mesh_report,
-        rings: rings_report,
-        split: split_report,
-        camera: camera_report,
-        render: rendered.as_ref().map(|r| r.report),
-        coverage: coverage.as_ref().map(|c| c.report.clone()),
+        let render = params.render.filter(|_| until >= Stage::Render);
+        let coverage_params = params.coverage.filter(|_| until >= Stage::Coverage);
+        let (rendered, coverage) = if render.is_some() || coverage_params.is_some() {
+            (self.observe)(StageEvent::Started("scenes"));
+            let (scenes, seconds) = timed(|| Scenes::new(&mesh, &halves));
+            let scenes = Scenes { seconds, ..scenes? };
+            let rendered = render
+                .map(|p| {
+                    (self.observe)(StageEvent::Started("render"));
+                    let rendered = frames::render_frames(&scenes, &fly_over, &fly_through, &p)?;
+                    self.outcome(Stage::Render, rendered.report.seconds, false);
+                    self.write(Stage::Render, |dir| outputs::write_frames(&rendered, dir))?;
+                    Ok::<_, PipelineError>(rendered)
+                })
+                .transpose()?;
+            let inputs = coverage::CoverageInputs {
+                scenes: &scenes,
+                mesh: &mesh,
+                centerline: &centerline,
+                rings: &rings,
+                halves: &halves,
+                fly_over: &fly_over,
+                fly_through: &fly_through,
+                split: &params.split,
+                fly_over_params: &params.fly_over,
+                truth,
+            };
+            let coverage = coverage_params
+                .map(|p| {
+                    (self.observe)(StageEvent::Started("coverage"));
+                    let coverage = coverage::measure(&inputs, &p)?;
+                    self.outcome(Stage::Coverage, coverage.report.seconds, false);
+                    self.write(Stage::Coverage, |dir| outputs::write_coverage(dir, &mesh, &coverage))?;
+                    Ok::<_, PipelineError>(coverage)
+                })
+                .transpose()?;
+            (rendered, coverage)
+        } else {
+            (None, None)
+        };
+
+        let stages = StageReports {
+            segment,
+            centerline: centerline_report,
+            mesh: mesh_report,
+            rings: rings_report,
+            split: split_report,
+            camera: camera_report,
+            render: rendered.as_ref().map(|r| r.report),
+            coverage: coverage.as_ref().map(|c| c.report.clone()),
+        };
+        let report = Report { input: input_report, stages, cache: None };
+        Ok(Some(Run {
+            source,
+            lumen,
+            distance,
+            centerline,
+            mesh,
+            rings,
+            halves,
+            fly_over,
+            fly_through,
+            rendered,
+            coverage,
+            report,
+        }))
+    }
+
+    /// Announces `stage`, then loads its artifact from the cache when the cache holds a sound entry under
+    /// `key` that `rebuild` accepts, and otherwise computes it (and, in a folder, stores it). Returns the
+    /// artifact, the stage's wall time and whether it came from the cache.
+    fn stage<T>(
+        &mut self,
+        stage: Stage,
+        key: Option<&Key>,
+        compute: impl FnOnce() -> Result<T, PipelineError>,
+        rebuild: impl FnOnce(Payload) -> Result<T, String>,
+        artifact: impl FnOnce(&T) -> Artifact<'_>,
+    ) -> Result<(T, f64, bool), PipelineError> {
+        let name = stage.name();
+        (self.observe)(StageEvent::Started(name));
+        let started = Instant::now();
+        let store = self.folder.as_ref().map(|(store, _)| store);
+        if let (Some(store), Some(key)) = (store, key) {
+            let unusable = match store.lookup(name, key) {
+                Lookup::Missing => None,
+                Lookup::Stale => Some("made from other inputs or parameters: recomputed".to_owned()),
+                Lookup::Unusable(e) => Some(format!("{e}: recomputed")),
+                Lookup::Found(payload) => match rebuild(payload) {
+                    Ok(artifact) => {
+                        (self.observe)(StageEvent::Loaded(name));
+                        let seconds = started.elapsed().as_secs_f64();
+                        self.outcome(stage, seconds, true);
+                        return Ok((artifact, seconds, true));
+                    }
+                    Err(message) => {
+                        let path = store.path(name);
+                        Some(format!("{}: recomputed", CacheError::Mismatch { path, message }))
+                    }
+                },
+            };
+            let file = store.path(name).display().to_string();
+            self.notes.extend(unusable.map(|problem| CacheNote { stage: Some(name), file, problem }));
+        }
+        let started = Instant::now();
+        let computed = compute()?;
+        let seconds = started.elapsed().as_secs_f64();
+        if let (Some(store), Some(key)) = (self.folder.as_ref().map(|(store, _)| store), key) {
+            store.save(key, &artifact(&computed))?;
+        }
+        self.outcome(stage, seconds, false);
+        Ok((computed, seconds, false))
+    }
+
+    fn outcome(&mut self, stage: Stage, seconds: f64, cached: bool) {
+        self.outcomes.push(StageOutcome { stage, cached, seconds });
+    }
+
+    /// In a folder, writes the outputs of `stage`.
+    fn write(
+        &mut self,
+        stage: Stage,
+        write: impl FnOnce(&Path) -> Result<(), PipelineError>,
+    ) -> Result<(), PipelineError> {
+        match &self.folder {
+            Some((_, dir)) => {
+                (self.observe)(StageEvent::Writing(stage.name()));
+                write(dir)
+            }
+            None => Ok(()),
+        }
+    }
+}
+
+/// What a rebuild says when an entry holds another stage's payload (the name in its header is checked
+/// first, so only a bug makes this).
+const WRONG_PAYLOAD: &str = "the entry holds another stage's artifact";
+
+/// Whether a mask lies on the scan's grid.
+fn same_grid(mask: &Volume<u8>, scan: &Volume<i16>) -> bool {
+    mask.dims() == scan.dims() && mask.geometry() == scan.geometry()
+}
+
+/// The fly-over and both fly-throughs.
+fn cameras(
+    centerline: &Centerline,
+    halves: &Halves,
+    rings: &Rings,
+    params: &StageParams,
+) -> Result<(CameraPath, [CameraPath; 2]), PipelineError> {
+    let fly_over = flyover_camera::fly_over(centerline, halves, rings, &params.fly_over)?;
+    let through = |direction| {
+        flyover_camera::fly_through(centerline, halves, &FlyThroughParams { direction, ..params.fly_through })
     };
-    let report = Report { input: input_report, stages };
-    Ok(Run {
-        source,
-        lumen,
-        distance,
-        centerline,
-        mesh,
-        rings,
-        halves,
-        fly_over,
-        fly_through,
-        rendered,
-        coverage,
-        report,
-    })
+    Ok((fly_over, [through(Direction::Antegrade)?, through(Direction::Retrograde)?]))
 }
 
 /// The ray-casting scenes (BVHs) of the whole surface and of the two halves, built once for rendering
@@ -375,11 +688,4 @@ fn load(input: &Input) -> Result<Source, PipelineError> {
             Ok(Source::File { path: path.clone(), scan })
         }
     }
-}
-
-/// Runs the stages and writes every output into `out_dir`, returning the run.
-pub fn run(input: &Input, params: &StageParams, out_dir: &Path) -> Result<Run, PipelineError> {
-    let run = run_stages(input, params)?;
-    write_outputs(&run, out_dir)?;
-    Ok(run)
 }

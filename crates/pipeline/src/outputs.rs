@@ -5,49 +5,105 @@ use std::path::Path;
 
 use flyover_volume::write_atomically;
 
-use crate::{ArcProfile, PipelineError, Rendered, Run};
+use flyover_camera::CameraPath;
+use flyover_centerline::Centerline;
+use flyover_mesh::SurfaceMesh;
+use flyover_rings::Rings;
+use flyover_split::Halves;
+use flyover_volume::LumenMask;
 
-/// Writes `volume.nii.gz`, `mask.nii.gz`, `centerline.csv`, `centerline.mrk.json`, `colon.glb` (rings
-/// coloured), `colon.obj`/`.stl`, `halves.glb`, `cameras.json` (fly-over) and the two fly-through camera files,
-/// `coverage.glb` (fly-over's unseen patches) and `coverage_flythrough.glb` (two-way fly-through's),
-/// `coverage_along.csv` (when coverage was measured), `frames/*.png` and `flyover.gif` (when rendered),
-/// `truth.json` (phantoms) and `report.json` into `dir`; `report.json` last, so its presence says the rest is complete.
+use crate::{ArcProfile, CoverageOutcome, PipelineError, Rendered, Run, Source};
+
+/// Writes every output of `run` into `dir`, each stage's in turn ([`crate::run_in_folder`] writes the
+/// same files stage by stage as it goes): `volume.nii.gz`, `mask.nii.gz` and `truth.json` (phantoms);
+/// `centerline.csv` and `centerline.mrk.json`; `colon.obj`/`.stl`; `colon.glb` (rings coloured);
+/// `halves.glb`; `cameras.json` (fly-over) and the two fly-through camera files; `frames/*.png` and
+/// `flyover.gif` (when rendered); `coverage.glb` (fly-over's unseen patches), `coverage_flythrough.glb`
+/// (two-way fly-through's) and `coverage_along.csv` (when coverage was measured); and `report.json`
+/// last, so its presence says the rest is complete.
 pub fn write_outputs(run: &Run, dir: &Path) -> Result<(), PipelineError> {
-    std::fs::create_dir_all(dir).map_err(|e| output_error(dir, &e))?;
-    let scan = run.source.scan();
-    save(dir, "volume.nii.gz", |p| flyover_volume::write_nifti(scan, p))?;
-    save(dir, "mask.nii.gz", |p| flyover_volume::write_nifti(run.lumen.mask(), p))?;
-    save(dir, "centerline.csv", |p| flyover_centerline::save_csv(&run.centerline, p))?;
-    save(dir, "centerline.mrk.json", |p| flyover_centerline::save_markups(&run.centerline, p))?;
-    save(dir, "colon.glb", |p| flyover_rings::write_rings_glb(&run.mesh, &run.rings, p))?;
-    save(dir, "halves.glb", |p| flyover_split::write_halves_glb(&run.halves, p))?;
-    save(dir, "cameras.json", |p| flyover_camera::write_cameras_json(&run.fly_over, p))?;
-    let [antegrade, retrograde] = &run.fly_through;
-    save(dir, "cameras_flythrough_antegrade.json", |p| flyover_camera::write_cameras_json(antegrade, p))?;
-    save(dir, "cameras_flythrough_retrograde.json", |p| flyover_camera::write_cameras_json(retrograde, p))?;
-    save(dir, "colon.obj", |p| flyover_mesh::write_obj(&run.mesh, p))?;
-    save(dir, "colon.stl", |p| flyover_mesh::write_stl(&run.mesh, p))?;
-    let colored = |colors: &[[u8; 4]], p: &Path| {
-        flyover_mesh::write_glb(&run.mesh, Some(flyover_mesh::Colors::PerTriangle(colors)), p)
-    };
-    if let Some(coverage) = &run.coverage {
-        save(dir, "coverage.glb", |p| colored(&coverage.flyover_colors, p))?;
-        save(dir, "coverage_flythrough.glb", |p| colored(&coverage.flythrough_colors, p))?;
-        save(dir, "coverage_along.csv", |p| write_text(p, &profiles_csv(&coverage.profiles)))?;
-    }
+    write_segment(dir, &run.source, &run.lumen)?;
+    write_centerline(dir, &run.centerline)?;
+    write_mesh(dir, &run.mesh)?;
+    write_rings(dir, &run.mesh, &run.rings)?;
+    write_split(dir, &run.halves)?;
+    write_cameras(dir, &run.fly_over, &run.fly_through)?;
     if let Some(rendered) = &run.rendered {
         write_frames(rendered, dir)?;
     }
-    if let Some(phantom) = run.source.phantom() {
+    if let Some(coverage) = &run.coverage {
+        write_coverage(dir, &run.mesh, coverage)?;
+    }
+    write_report(run, dir)
+}
+
+/// `volume.nii.gz`, `mask.nii.gz`, and `truth.json` for a phantom (creating `dir`).
+pub(crate) fn write_segment(dir: &Path, source: &Source, lumen: &LumenMask) -> Result<(), PipelineError> {
+    std::fs::create_dir_all(dir).map_err(|e| output_error(dir, &e))?;
+    save(dir, "volume.nii.gz", |p| flyover_volume::write_nifti(source.scan(), p))?;
+    save(dir, "mask.nii.gz", |p| flyover_volume::write_nifti(lumen.mask(), p))?;
+    if let Some(phantom) = source.phantom() {
         save(dir, "truth.json", |p| write_text(p, &phantom.truth.to_json_string()))?;
     }
+    Ok(())
+}
+
+/// `centerline.csv` and `centerline.mrk.json`.
+pub(crate) fn write_centerline(dir: &Path, centerline: &Centerline) -> Result<(), PipelineError> {
+    save(dir, "centerline.csv", |p| flyover_centerline::save_csv(centerline, p))?;
+    save(dir, "centerline.mrk.json", |p| flyover_centerline::save_markups(centerline, p))
+}
+
+/// `colon.obj` and `colon.stl`.
+pub(crate) fn write_mesh(dir: &Path, mesh: &SurfaceMesh) -> Result<(), PipelineError> {
+    save(dir, "colon.obj", |p| flyover_mesh::write_obj(mesh, p))?;
+    save(dir, "colon.stl", |p| flyover_mesh::write_stl(mesh, p))
+}
+
+/// `colon.glb`, coloured by ring.
+pub(crate) fn write_rings(dir: &Path, mesh: &SurfaceMesh, rings: &Rings) -> Result<(), PipelineError> {
+    save(dir, "colon.glb", |p| flyover_rings::write_rings_glb(mesh, rings, p))
+}
+
+/// `halves.glb`.
+pub(crate) fn write_split(dir: &Path, halves: &Halves) -> Result<(), PipelineError> {
+    save(dir, "halves.glb", |p| flyover_split::write_halves_glb(halves, p))
+}
+
+/// `cameras.json` (fly-over) and `cameras_flythrough_{antegrade,retrograde}.json`.
+pub(crate) fn write_cameras(
+    dir: &Path,
+    fly_over: &CameraPath,
+    [antegrade, retrograde]: &[CameraPath; 2],
+) -> Result<(), PipelineError> {
+    save(dir, "cameras.json", |p| flyover_camera::write_cameras_json(fly_over, p))?;
+    save(dir, "cameras_flythrough_antegrade.json", |p| flyover_camera::write_cameras_json(antegrade, p))?;
+    save(dir, "cameras_flythrough_retrograde.json", |p| flyover_camera::write_cameras_json(retrograde, p))
+}
+
+/// `coverage.glb`, `coverage_flythrough.glb` and `coverage_along.csv`.
+pub(crate) fn write_coverage(
+    dir: &Path,
+    mesh: &SurfaceMesh,
+    coverage: &CoverageOutcome,
+) -> Result<(), PipelineError> {
+    let colored = |colors: &[[u8; 4]], p: &Path| {
+        flyover_mesh::write_glb(mesh, Some(flyover_mesh::Colors::PerTriangle(colors)), p)
+    };
+    save(dir, "coverage.glb", |p| colored(&coverage.flyover_colors, p))?;
+    save(dir, "coverage_flythrough.glb", |p| colored(&coverage.flythrough_colors, p))?;
+    save(dir, "coverage_along.csv", |p| write_text(p, &profiles_csv(&coverage.profiles)))
+}
+
+/// `report.json`.
+pub(crate) fn write_report(run: &Run, dir: &Path) -> Result<(), PipelineError> {
     let report = serde_json::to_string_pretty(&run.report).expect("the report holds only plain data");
     save(dir, "report.json", |p| write_text(p, &report))
 }
 
 /// `frames/{navigation}_{centerline index}.png` for every still, and `flyover.gif` when there is an
 /// animation.
-fn write_frames(rendered: &Rendered, dir: &Path) -> Result<(), PipelineError> {
+pub(crate) fn write_frames(rendered: &Rendered, dir: &Path) -> Result<(), PipelineError> {
     if !rendered.stills.is_empty() {
         let frames = dir.join("frames");
         std::fs::create_dir_all(&frames).map_err(|e| output_error(&frames, &e))?;
@@ -97,6 +153,6 @@ fn write_text(path: &Path, text: &str) -> std::io::Result<()> {
     write_atomically(path, |out| out.write_all(text.as_bytes()))
 }
 
-fn output_error(path: &Path, e: &dyn std::fmt::Display) -> PipelineError {
+pub(crate) fn output_error(path: &Path, e: &dyn std::fmt::Display) -> PipelineError {
     PipelineError::Output { path: path.to_path_buf(), message: e.to_string() }
 }

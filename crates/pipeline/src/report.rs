@@ -27,6 +27,28 @@ pub struct Report {
     pub input: InputReport,
     /// One entry per stage that ran.
     pub stages: StageReports,
+    /// What the cache said, for a run in a folder (absent for a run in memory).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cache: Option<CacheReport>,
+}
+
+/// `cache`: what a run in a folder found in its cache besides usable entries.
+#[derive(Clone, Debug, Serialize)]
+pub struct CacheReport {
+    /// Entries recomputed because they were stale or corrupt, and left-over files removed.
+    pub notes: Vec<CacheNote>,
+}
+
+/// One entry of the cache that was not used, or a left-over file removed.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CacheNote {
+    /// The stage whose entry it is (none for a left-over temporary file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stage: Option<&'static str>,
+    /// The file.
+    pub file: String,
+    /// What was wrong, and what was done.
+    pub problem: String,
 }
 
 /// The input and its grid.
@@ -117,6 +139,8 @@ pub struct RingsReport {
     pub stats: flyover_rings::RingStats,
     /// Wall time, s.
     pub seconds: f64,
+    /// Whether the rings came from the cache (`seconds` is then the time to load them).
+    pub cached: bool,
 }
 
 /// `stages.split` (`half_areas_mm2`, `max_normal_turn_deg`, ...).
@@ -127,6 +151,8 @@ pub struct SplitReport {
     pub stats: flyover_split::SplitStats,
     /// Wall time, s.
     pub seconds: f64,
+    /// Whether the halves came from the cache (`seconds` is then the time to load them).
+    pub cached: bool,
 }
 
 /// `stages.camera`: one entry per navigation (fly-over, fly-through antegrade, retrograde).
@@ -136,6 +162,8 @@ pub struct CameraReport {
     pub navigations: Vec<flyover_camera::CameraStats>,
     /// Wall time of all three paths, s.
     pub seconds: f64,
+    /// Whether the paths came from the cache (`seconds` is then the time to load them).
+    pub cached: bool,
 }
 
 /// `stages.segment`.
@@ -153,10 +181,12 @@ pub struct SegmentReport {
     pub chosen: usize,
     /// Wall-clock time, s.
     pub seconds: f64,
+    /// Whether the mask came from the cache (`seconds` is then the time to load it).
+    pub cached: bool,
 }
 
 impl SegmentReport {
-    pub(crate) fn new(lumen: &LumenMask, seconds: f64) -> Self {
+    pub(crate) fn new(lumen: &LumenMask, seconds: f64, cached: bool) -> Self {
         let s = lumen.stats();
         Self {
             voxels: s.voxels,
@@ -165,6 +195,7 @@ impl SegmentReport {
             components_total: s.components.len(),
             chosen: s.chosen,
             seconds,
+            cached,
         }
     }
 }
@@ -181,10 +212,12 @@ pub struct CenterlineReport {
     /// Distance from the true centerline (phantoms only; ends excluded, see `excluded_end_mm`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error_vs_truth_mm: Option<TruthError>,
-    /// Distance field time, s.
+    /// Distance field time, s (0 when the field came from the cache).
     pub distance_field_seconds: f64,
     /// Distance field and path together, s.
     pub seconds: f64,
+    /// Whether the field and the centerline came from the cache (`seconds` is then the time to load them).
+    pub cached: bool,
 }
 
 /// How far a centerline lies from the true one.
@@ -207,7 +240,8 @@ impl CenterlineReport {
         centerline: &Centerline,
         truth: Option<&GroundTruth>,
         distance_field_seconds: f64,
-        path_seconds: f64,
+        seconds: f64,
+        cached: bool,
     ) -> Result<Self, flyover_centerline::CenterlineError> {
         let error_vs_truth_mm = truth.map(|t| compare_with_truth(centerline, t)).transpose()?;
         Ok(Self {
@@ -216,7 +250,8 @@ impl CenterlineReport {
             segments: centerline.segment_count(),
             error_vs_truth_mm,
             distance_field_seconds,
-            seconds: distance_field_seconds + path_seconds,
+            seconds,
+            cached,
         })
     }
 }
@@ -259,10 +294,12 @@ pub struct MeshReport {
     pub dropped_pieces: DroppedPieces,
     /// Extraction time, s (the figures above are computed afterwards, outside it).
     pub seconds: f64,
+    /// Whether the surface came from the cache (`seconds` is then the time to load it).
+    pub cached: bool,
 }
 
 impl MeshReport {
-    pub(crate) fn new(extraction: &Extraction, seconds: f64) -> Self {
+    pub(crate) fn new(extraction: &Extraction, seconds: f64, cached: bool) -> Self {
         let s = flyover_mesh::stats(&extraction.mesh);
         Self {
             vertices: s.vertices,
@@ -274,6 +311,7 @@ impl MeshReport {
             components: s.components,
             dropped_pieces: extraction.dropped,
             seconds,
+            cached,
         }
     }
 }

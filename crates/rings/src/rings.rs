@@ -82,6 +82,9 @@ pub enum RingsError {
         /// Triangles of the mesh.
         mesh: usize,
     },
+    /// Parts handed to [`Rings::from_points`] do not fit the mesh or the centerline.
+    #[error("ring parts: {0}")]
+    InvalidParts(String),
     /// Writing the export failed.
     #[error("ring export: {0}")]
     Export(#[from] flyover_mesh::ExportError),
@@ -118,7 +121,7 @@ pub struct GuardCounts {
 }
 
 /// The ring labelling of a surface mesh: for every triangle the centerline point it was assigned to and
-/// that point's segment label, and the table of rings. Only built by [`assign_rings`], so the labels always
+/// that point's segment label, and the table of rings. Only built by [`assign_rings`] (or rebuilt by [`Rings::from_points`]), so the labels always
 /// match the mesh and the centerline they came from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rings {
@@ -362,34 +365,28 @@ const SIGHT_SAMPLES_PER_SIDE: usize = 4;
 impl Rings {
     /// Labels, ring table and guard counts from each triangle's choice.
     fn build(mesh: &SurfaceMesh, centerline: &Centerline, choices: &[Choice], guarded: bool) -> Self {
+        let point: Vec<u32> = choices.iter().map(|c| c.point()).collect();
+        let area = triangle_areas(mesh);
+        let guard = guarded.then(|| guard_counts(choices, &area));
+        Self::assemble(mesh, centerline, point, &area, guard)
+    }
+
+    /// Labels and the ring table from each triangle's centerline point.
+    fn assemble(
+        mesh: &SurfaceMesh,
+        centerline: &Centerline,
+        point: Vec<u32>,
+        area: &[f64],
+        guard: Option<GuardCounts>,
+    ) -> Self {
         let points = centerline.points();
         let (mut rings, ring_of_point) = ring_table(centerline);
-        let point: Vec<u32> = choices.iter().map(|c| c.point()).collect();
         let label: Vec<u32> = point.iter().map(|&p| points[p as usize].segment).collect();
-        let area: Vec<f64> = (0..mesh.triangle_count())
-            .into_par_iter()
-            .map(|t| mesh.face_area_vector(t).length() / 2.0)
-            .collect();
         // Sums in triangle order, in one thread: the same bits whatever the thread count.
-        let mut guard = GuardCounts::default();
-        for ((&p, &a), c) in point.iter().zip(&area).zip(choices) {
+        for (&p, &a) in point.iter().zip(area) {
             let ring = &mut rings[ring_of_point[p as usize] as usize];
             ring.triangles += 1;
             ring.area_mm2 += a;
-            match c {
-                Choice::Nearest(_) => {}
-                Choice::Checked(_) => guard.checked_triangles += 1,
-                Choice::Rerouted(_) => {
-                    guard.checked_triangles += 1;
-                    guard.rerouted_triangles += 1;
-                    guard.rerouted_area_mm2 += a;
-                }
-                Choice::Unresolved(_) => {
-                    guard.checked_triangles += 1;
-                    guard.unresolved_triangles += 1;
-                    guard.unresolved_area_mm2 += a;
-                }
-            }
         }
         let pieces = connected_pieces(mesh, |t| ring_of_point[point[t] as usize]);
         for (ring, count) in rings.iter_mut().zip(pieces.per_group(ring_of_point.len())) {
@@ -401,9 +398,73 @@ impl Rings {
             rings,
             centerline_points: points.len(),
             segment_length_mm: centerline.segment_length_mm(),
-            guard: guarded.then_some(guard),
+            guard,
         }
     }
+}
+
+/// Rebuilding rings from stored parts (e.g. a pipeline's cache): the labels, the ring table and its
+/// areas and pieces are recomputed from the mesh and the centerline, exactly as [`assign_rings`] does.
+impl Rings {
+    /// The rings of `mesh` given each triangle's centerline point ([`Self::points`]) and what the guard did
+    /// ([`Self::guard`]): one point per triangle, each a point of `centerline`, and guard counts that fit
+    /// the mesh.
+    pub fn from_points(
+        mesh: &SurfaceMesh,
+        centerline: &Centerline,
+        point: Vec<u32>,
+        guard: Option<GuardCounts>,
+    ) -> Result<Self, RingsError> {
+        if point.len() != mesh.triangle_count() {
+            return Err(RingsError::MeshMismatch { rings: point.len(), mesh: mesh.triangle_count() });
+        }
+        if let Some(t) = point.iter().position(|&p| p as usize >= centerline.len()) {
+            let why = format!(
+                "triangle {t}'s point {} is not one of the {} centerline points",
+                point[t],
+                centerline.len()
+            );
+            return Err(RingsError::InvalidParts(why));
+        }
+        let area = triangle_areas(mesh);
+        if let Some(g) = guard {
+            let total: f64 = area.iter().sum();
+            let counts_fit = g.rerouted_triangles + g.unresolved_triangles <= g.checked_triangles
+                && g.checked_triangles <= point.len();
+            let area_fits = |a: f64| a.is_finite() && (0.0..=total * (1.0 + 1e-9)).contains(&a);
+            if !(counts_fit && area_fits(g.rerouted_area_mm2) && area_fits(g.unresolved_area_mm2)) {
+                return Err(RingsError::InvalidParts(format!("guard counts {g:?} do not fit the mesh")));
+            }
+        }
+        Ok(Self::assemble(mesh, centerline, point, &area, guard))
+    }
+}
+
+/// Each triangle's area, mm².
+fn triangle_areas(mesh: &SurfaceMesh) -> Vec<f64> {
+    (0..mesh.triangle_count()).into_par_iter().map(|t| mesh.face_area_vector(t).length() / 2.0).collect()
+}
+
+/// What the guard decided, counted in triangle order (the same bits whatever the thread count).
+fn guard_counts(choices: &[Choice], area: &[f64]) -> GuardCounts {
+    let mut guard = GuardCounts::default();
+    for (c, &a) in choices.iter().zip(area) {
+        match c {
+            Choice::Nearest(_) => {}
+            Choice::Checked(_) => guard.checked_triangles += 1,
+            Choice::Rerouted(_) => {
+                guard.checked_triangles += 1;
+                guard.rerouted_triangles += 1;
+                guard.rerouted_area_mm2 += a;
+            }
+            Choice::Unresolved(_) => {
+                guard.checked_triangles += 1;
+                guard.unresolved_triangles += 1;
+                guard.unresolved_area_mm2 += a;
+            }
+        }
+    }
+    guard
 }
 
 /// One empty ring per segment label on the centerline (labels never decrease along it, so each label's

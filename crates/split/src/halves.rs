@@ -65,6 +65,9 @@ pub enum SplitError {
         /// 1 or 2.
         half: u8,
     },
+    /// Parts handed to [`Halves::from_parts`] or [`Half::from_parts`] do not fit the mesh.
+    #[error("split parts: {0}")]
+    InvalidParts(String),
     /// A half's mesh came out invalid (a bug, not bad input).
     #[error("half mesh: {0}")]
     Mesh(#[from] MeshError),
@@ -101,7 +104,7 @@ impl Half {
     }
 }
 
-/// The surface split into exactly two halves. Only built by [`split`].
+/// The surface split into exactly two halves. Only built by [`split`] (or rebuilt by [`Halves::from_parts`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Halves {
     halves: [Half; 2],
@@ -189,45 +192,144 @@ pub fn split(
     rings: &Rings,
     params: &SplitParams,
 ) -> Result<Halves, SplitError> {
-    if !params.angle_deg.is_finite() {
-        let value = params.angle_deg;
-        return Err(SplitError::BadParameter { name: "angle_deg", value, reason: "must be finite" });
-    }
-    if rings.triangle_count() != mesh.triangle_count() {
-        return Err(SplitError::MeshMismatch { rings: rings.triangle_count(), mesh: mesh.triangle_count() });
-    }
-    if rings.centerline_points() != centerline.len() {
-        return Err(SplitError::CenterlineMismatch {
-            rings: rings.centerline_points(),
-            centerline: centerline.len(),
-        });
-    }
-    let eq4 = eq4_normals(centerline);
-    let normals = rotation_minimizing(centerline, eq4[0], params.angle_deg.to_radians());
-    let planes = cut_planes(centerline, rings, &normals);
+    let frame = Frame::new(mesh, centerline, rings, params)?;
     let ring_of_point = ring_of_point(rings, centerline.len());
     let ring_of: Vec<u32> = rings.points().iter().map(|&p| ring_of_point[p as usize]).collect();
     let assign = match params.mode {
         SplitMode::Clip => Assign::Clip,
         SplitMode::Centroid => Assign::Centroid,
     };
-    let built = cut(mesh, &planes, &ring_of, assign).map_err(|e| match e {
+    let built = cut(mesh, &frame.planes, &ring_of, assign).map_err(|e| match e {
         CutFailure::Empty(half) => SplitError::EmptyHalf { half },
         CutFailure::Mesh(e) => SplitError::Mesh(e),
     })?;
     let [one, two] = built.halves;
     let halves = [Half { mesh: one.mesh, source: one.source }, Half { mesh: two.mesh, source: two.source }];
-    Ok(Halves {
+    let cut = Cut {
         halves,
-        planes,
-        eq4_max_turn_deg: max_turn_deg(&eq4),
-        aligned_max_turn_deg: max_turn_deg(&normals),
-        normals,
         ring_areas_mm2: built.ring_areas_mm2,
         clipped_triangles: built.clipped_triangles,
         cut_vertices: built.cut_vertices,
-        params: *params,
-    })
+    };
+    Ok(frame.with(cut, *params))
+}
+
+/// The normals and planes a split cuts along: what follows from the centerline, the rings and the
+/// parameters alone.
+struct Frame {
+    planes: Vec<CutPlane>,
+    normals: Vec<DVec3>,
+    eq4_max_turn_deg: f64,
+    aligned_max_turn_deg: f64,
+}
+
+impl Frame {
+    fn new(
+        mesh: &SurfaceMesh,
+        centerline: &Centerline,
+        rings: &Rings,
+        params: &SplitParams,
+    ) -> Result<Self, SplitError> {
+        if !params.angle_deg.is_finite() {
+            let value = params.angle_deg;
+            return Err(SplitError::BadParameter { name: "angle_deg", value, reason: "must be finite" });
+        }
+        if rings.triangle_count() != mesh.triangle_count() {
+            return Err(SplitError::MeshMismatch {
+                rings: rings.triangle_count(),
+                mesh: mesh.triangle_count(),
+            });
+        }
+        if rings.centerline_points() != centerline.len() {
+            return Err(SplitError::CenterlineMismatch {
+                rings: rings.centerline_points(),
+                centerline: centerline.len(),
+            });
+        }
+        let eq4 = eq4_normals(centerline);
+        let normals = rotation_minimizing(centerline, eq4[0], params.angle_deg.to_radians());
+        Ok(Self {
+            planes: cut_planes(centerline, rings, &normals),
+            eq4_max_turn_deg: max_turn_deg(&eq4),
+            aligned_max_turn_deg: max_turn_deg(&normals),
+            normals,
+        })
+    }
+
+    fn with(self, cut: Cut, params: SplitParams) -> Halves {
+        Halves {
+            halves: cut.halves,
+            planes: self.planes,
+            normals: self.normals,
+            eq4_max_turn_deg: self.eq4_max_turn_deg,
+            aligned_max_turn_deg: self.aligned_max_turn_deg,
+            ring_areas_mm2: cut.ring_areas_mm2,
+            clipped_triangles: cut.clipped_triangles,
+            cut_vertices: cut.cut_vertices,
+            params,
+        }
+    }
+}
+
+/// What cutting the surface made: the two halves and its counts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cut {
+    /// Half 1 and half 2.
+    pub halves: [Half; 2],
+    /// Area of half 1 and half 2 in each ring (the rings' order), mm².
+    pub ring_areas_mm2: Vec<[f64; 2]>,
+    /// Input triangles clipped along a plane.
+    pub clipped_triangles: usize,
+    /// Cut points made.
+    pub cut_vertices: usize,
+}
+
+/// Rebuilding halves from stored parts (e.g. a pipeline's cache): the normals and planes are recomputed
+/// from the centerline, the rings and the parameters; the cut itself is checked against the mesh.
+impl Half {
+    /// A half from its mesh and, per triangle, the input triangle it is (part of).
+    pub fn from_parts(mesh: SurfaceMesh, source: Vec<u32>) -> Result<Self, SplitError> {
+        if source.len() != mesh.triangle_count() {
+            let why = format!("{} source triangles for {} triangles", source.len(), mesh.triangle_count());
+            return Err(SplitError::InvalidParts(why));
+        }
+        Ok(Self { mesh, source })
+    }
+}
+
+impl Halves {
+    /// The split of `mesh` along `centerline` and `rings` with `params`, given the cut it made: every
+    /// source triangle must be a triangle of `mesh`, one pair of finite, non-negative areas per ring, and
+    /// no more clipped triangles than the mesh has.
+    pub fn from_parts(
+        mesh: &SurfaceMesh,
+        centerline: &Centerline,
+        rings: &Rings,
+        params: &SplitParams,
+        cut: Cut,
+    ) -> Result<Self, SplitError> {
+        let bad = |why: String| Err(SplitError::InvalidParts(why));
+        let frame = Frame::new(mesh, centerline, rings, params)?;
+        for (h, half) in cut.halves.iter().enumerate() {
+            if let Some(t) = half.source.iter().position(|&s| s as usize >= mesh.triangle_count()) {
+                return bad(format!(
+                    "half {}: triangle {t} comes from triangle {}, beyond the mesh",
+                    h + 1,
+                    half.source[t]
+                ));
+            }
+        }
+        if cut.ring_areas_mm2.len() != frame.planes.len() {
+            return bad(format!("{} ring areas for {} rings", cut.ring_areas_mm2.len(), frame.planes.len()));
+        }
+        if cut.ring_areas_mm2.iter().flatten().any(|a| !(a.is_finite() && *a >= 0.0)) {
+            return bad("a ring area is negative or not finite".to_owned());
+        }
+        if cut.clipped_triangles > mesh.triangle_count() {
+            return bad(format!("{} clipped triangles of {}", cut.clipped_triangles, mesh.triangle_count()));
+        }
+        Ok(frame.with(cut, *params))
+    }
 }
 
 /// Eq. 3's plane for each ring (see [`split`]).

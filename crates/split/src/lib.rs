@@ -51,5 +51,5 @@ mod halves;
 mod report;
 
 pub use export::{HALF_COLORS, write_halves_glb, write_halves_glb_to};
-pub use halves::{CutPlane, Half, Halves, SplitError, SplitMode, SplitParams, split};
+pub use halves::{Cut, CutPlane, Half, Halves, SplitError, SplitMode, SplitParams, split};
 pub use report::{NormalTurn, SplitStats, stats, summary};

@@ -34,6 +34,41 @@ pub fn write_atomically(
     written
 }
 
+/// Removes the temporary files that writes by other processes left in `dir` (a process killed between
+/// creating its temporary file and renaming it leaves one behind, under a name no output has), and
+/// returns them. A missing folder holds none.
+pub fn remove_stale_temporaries(dir: &Path) -> io::Result<Vec<PathBuf>> {
+    let entries = match fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e),
+    };
+    let mut removed = Vec::new();
+    for entry in entries {
+        let path = entry?.path();
+        let stale = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(temp_writer)
+            .is_some_and(|pid| pid != std::process::id());
+        if stale && path.is_file() {
+            fs::remove_file(&path)?;
+            removed.push(path);
+        }
+    }
+    removed.sort();
+    Ok(removed)
+}
+
+/// The process id in a temporary file's name (`.name.<pid>.<n>.tmp`), `None` for any other name.
+fn temp_writer(file_name: &str) -> Option<u32> {
+    let inner = file_name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let mut parts = inner.rsplitn(3, '.');
+    let (n, pid, name) = (parts.next()?, parts.next()?, parts.next()?);
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    (digits(n) && !name.is_empty()).then(|| pid.parse().ok()).flatten()
+}
+
 /// `dir/.name.<pid>.<n>.tmp`: same folder (so the rename is atomic), hidden, unique per write.
 fn temp_path(path: &Path) -> io::Result<PathBuf> {
     let file_name = path
@@ -63,6 +98,24 @@ mod tests {
         assert!(failed.is_err());
         assert_eq!(fs::read(&path).unwrap(), b"first");
         assert_eq!(fs::read_dir(&dir).unwrap().count(), 1, "only out.txt remains");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn temporaries_of_other_processes_are_removed_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("flyover-atomic-stale-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let mine = temp_path(&dir.join("mine.bin")).unwrap();
+        let names = [".report.json.4242.0.tmp", ".a.b.tmp", "keep.tmp", ".x.1.y.tmp", "colon.stl"];
+        for name in names {
+            fs::write(dir.join(name), b"x").unwrap();
+        }
+        fs::write(&mine, b"in flight").unwrap();
+        let removed = remove_stale_temporaries(&dir).unwrap();
+        assert_eq!(removed, vec![dir.join(".report.json.4242.0.tmp")]);
+        assert!(mine.exists(), "this process's own write is left alone");
+        assert_eq!(fs::read_dir(&dir).unwrap().count(), names.len());
+        assert_eq!(remove_stale_temporaries(&dir.join("missing")).unwrap(), Vec::<PathBuf>::new());
         fs::remove_dir_all(&dir).unwrap();
     }
 }

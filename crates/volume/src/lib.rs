@@ -38,7 +38,7 @@ mod summary;
 mod volume;
 mod voxel;
 
-pub use atomic::write_atomically;
+pub use atomic::{remove_stale_temporaries, write_atomically};
 pub use dicom::{DicomError, DicomOptions, read_dicom_series, read_dicom_series_with};
 pub use geometry::{Geometry, GeometryError};
 pub use metaimage::{read_metaimage, read_metaimage_from, read_metaimage_with};

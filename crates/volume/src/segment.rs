@@ -105,6 +105,9 @@ pub enum SegmentError {
     /// A mask handed in has no foreground voxel.
     #[error("mask is empty: no non-zero voxel")]
     EmptyMask,
+    /// Parts handed to [`LumenMask::from_parts`] do not make a lumen mask.
+    #[error("lumen mask parts: {0}")]
+    InvalidParts(String),
 }
 
 /// Inclusive index bounds `(i, j, k)`.
@@ -260,6 +263,71 @@ fn reaches_outside(e: &ComponentExtent, dims: [usize; 3], geometry: &Geometry) -
             low
         }
     })
+}
+
+/// Rebuilding a mask from stored parts (e.g. a pipeline's cache): everything the parts imply is checked,
+/// and the figures that follow from the mask are recomputed the way [`segment`] computes them, so a
+/// rebuilt mask equals the original bit for bit.
+impl LumenMask {
+    /// A mask from a 0/1 volume, the component table it was chosen from, which component it grew from,
+    /// and how many voxels hole filling added: the mask must be non-empty, hold only 0 and 1, and its
+    /// voxel count and bounds must be those of component `chosen` plus the filled voxels.
+    pub fn from_parts(
+        mask: Volume<u8>,
+        components: Vec<AirComponent>,
+        chosen: usize,
+        filled_voxels: u64,
+    ) -> Result<Self, SegmentError> {
+        let bad = |why: String| Err(SegmentError::InvalidParts(why));
+        if let Some(offset) = mask.as_slice().iter().position(|&v| v > 1) {
+            return bad(format!(
+                "voxel {:?} is {}, not 0 or 1",
+                mask.index_of_linear(offset),
+                mask.as_slice()[offset]
+            ));
+        }
+        let Some(bbox) = foreground_box(&mask) else { return Err(SegmentError::EmptyMask) };
+        let voxels = mask.as_slice().iter().map(|&v| u64::from(v)).sum::<u64>();
+        let Some(component) = components.get(chosen) else {
+            return bad(format!("chosen component {chosen} of {}", components.len()));
+        };
+        if component.voxels.checked_add(filled_voxels) != Some(voxels) {
+            let c = component.voxels;
+            return bad(format!(
+                "{voxels} voxels, but component {chosen} has {c} and {filled_voxels} were filled"
+            ));
+        }
+        if component.bbox != bbox {
+            return bad(format!(
+                "mask bounds {bbox:?} differ from component {chosen}'s {:?}",
+                component.bbox
+            ));
+        }
+        let geometry = mask.geometry();
+        let stats = LumenStats {
+            voxels,
+            volume_ml: voxels as f64 * (geometry.voxel_volume_mm3() / 1000.0),
+            bbox,
+            bbox_mm: bbox.physical_bounds(geometry),
+            components,
+            chosen,
+            filled_voxels,
+        };
+        Ok(Self { mask, stats })
+    }
+}
+
+/// Index bounds of the non-zero voxels, `None` when there is none.
+fn foreground_box(mask: &Volume<u8>) -> Option<IndexBox> {
+    let [ni, nj, _] = mask.dims();
+    let mut bounds: Option<IndexBox> = None;
+    for (offset, _) in mask.as_slice().iter().enumerate().filter(|(_, v)| **v != 0) {
+        let at = [offset % ni, (offset / ni) % nj, offset / (ni * nj)];
+        let b = bounds.get_or_insert(IndexBox { min: at, max: at });
+        b.min = std::array::from_fn(|a| b.min[a].min(at[a]));
+        b.max = std::array::from_fn(|a| b.max[a].max(at[a]));
+    }
+    bounds
 }
 
 /// A 0/1 mask holding the runs of one component.
