@@ -25,21 +25,21 @@ pub(crate) struct Cli {
 pub(crate) enum Command {
     /// Run every stage on a scan or a built-in phantom and write the outputs, report.json and report.html.
     Run(RunArgs),
-    /// Segment the lumen: writes volume.nii.gz, mask.nii.gz (and truth.json for a phantom).
+    /// Segment the lumen: writes volume.nii.gz and mask.nii.gz (and truth.json for a phantom).
     Segment(RunArgs),
-    /// ... then the distance field and the centerline: centerline.csv, centerline.mrk.json.
+    /// Run up to the centerline: also writes centerline.csv and centerline.mrk.json.
     Centerline(RunArgs),
-    /// ... then the surface: colon.obj, colon.stl.
+    /// Run up to the surface: also writes colon.obj and colon.stl.
     Mesh(RunArgs),
-    /// ... then the ring labels: colon.glb.
+    /// Run up to the ring labels: also writes colon.glb.
     Rings(RunArgs),
-    /// ... then the split into two halves: halves.glb.
+    /// Run up to the split into two halves: also writes halves.glb.
     Split(RunArgs),
-    /// ... then the camera paths: cameras*.json, and report.json.
+    /// Run up to the camera paths: also writes cameras*.json and report.json.
     Camera(RunArgs),
-    /// ... then the still frames and the animation: frames/*.png, flyover.gif, report.json.
+    /// Run up to the frames: also writes frames/*.png and flyover.gif.
     Render(RunArgs),
-    /// ... then coverage: coverage*.glb, coverage_along.csv, report.json (everything but report.html).
+    /// Run up to coverage: also writes coverage*.glb and coverage_along.csv (all but report.html).
     Coverage(RunArgs),
 }
 

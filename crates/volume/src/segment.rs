@@ -454,6 +454,32 @@ mod tests {
     }
 
     #[test]
+    fn a_mask_rebuilt_from_its_parts_is_the_same_and_bad_parts_are_refused() {
+        let params = SegmentParams { max_hole_voxels: 1, ..SegmentParams::default() };
+        let lumen = segment(&body(), &params).unwrap();
+        assert_eq!(lumen.stats().filled_voxels, 1, "the speck is filled");
+        let parts = |l: &LumenMask| (l.mask().clone(), l.stats().components.clone(), l.stats().chosen);
+        let (mask, components, chosen) = parts(&lumen);
+        let rebuilt = LumenMask::from_parts(mask.clone(), components.clone(), chosen, 1).unwrap();
+        assert_eq!(rebuilt, lumen);
+
+        let refused = |m: Volume<u8>, c: Vec<AirComponent>, chosen, filled| {
+            matches!(LumenMask::from_parts(m, c, chosen, filled), Err(SegmentError::InvalidParts(_)))
+        };
+        assert!(refused(mask.clone(), components.clone(), chosen, 0), "filled count off by one");
+        assert!(refused(mask.clone(), components.clone(), components.len(), 1), "no such component");
+        assert!(refused(mask.clone(), components.clone(), 1 - chosen.min(1), 1), "another component");
+        let mut two = mask.clone();
+        two.as_slice_mut()[0] = 2;
+        assert!(refused(two, components.clone(), chosen, 1), "a voxel of 2");
+        let mut extra = mask.clone();
+        extra.as_slice_mut()[0] = 1;
+        assert!(refused(extra, components.clone(), chosen, 1), "a voxel outside the component");
+        let empty = mask.map(|_| 0u8);
+        assert_eq!(LumenMask::from_parts(empty, components, chosen, 1), Err(SegmentError::EmptyMask));
+    }
+
+    #[test]
     fn auto_seed_takes_largest_enclosed_air() {
         let lumen = segment(&body(), &SegmentParams::default()).unwrap();
         let s = lumen.stats();
