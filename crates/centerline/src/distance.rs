@@ -314,6 +314,35 @@ mod tests {
     }
 
     #[test]
+    fn a_field_rebuilt_from_its_values_is_the_same_and_bad_values_are_refused() {
+        let lumen = mask_from([12, 9, 7], DVec3::new(0.8, 0.8, 1.5), |[i, j, k]| {
+            (2..10).contains(&i) && (2..7).contains(&j) && (1..6).contains(&k) && (i + j) % 5 != 0
+        });
+        let field = distance_field(&lumen).unwrap();
+        let values = field.lumen_values().to_vec();
+        assert_eq!(DistanceField::from_lumen_values(&lumen, values.clone()).unwrap(), field);
+        let refused = |v: Vec<f32>| {
+            matches!(
+                DistanceField::from_lumen_values(&lumen, v),
+                Err(CenterlineError::InvalidDistanceField(_))
+            )
+        };
+        assert!(refused(values[1..].to_vec()), "one value short");
+        for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            let mut v = values.clone();
+            v[3] = bad;
+            assert!(refused(v), "{bad} accepted");
+        }
+        // A larger value elsewhere moves the farthest voxel with it.
+        let mut v = values;
+        let last = v.len() - 1;
+        v[last] = 100.0;
+        let moved = DistanceField::from_lumen_values(&lumen, v).unwrap();
+        assert_eq!(moved.max_distance_mm(), 100.0);
+        assert_ne!(moved.max_voxel(), field.max_voxel());
+    }
+
+    #[test]
     fn matches_brute_force_on_an_anisotropic_blob_touching_the_border() {
         let spacing = DVec3::new(0.7, 1.1, 2.0);
         let mask = mask_from([14, 11, 9], spacing, |[i, j, k]| {

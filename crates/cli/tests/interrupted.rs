@@ -61,6 +61,7 @@ fn assert_complete(path: &Path) {
             assert_eq!(84 + 50 * u32::from_le_bytes(bytes[80..84].try_into().unwrap()) as usize, bytes.len())
         }
         "obj" => assert!(bytes.ends_with(b"\n"), "{name} ends mid-line"),
+        "html" => assert!(bytes.trim_ascii_end().ends_with(b"</html>"), "{name} ends early"),
         other => panic!("unexpected output {name} ({other})"),
     }
 }

@@ -279,15 +279,15 @@ impl LumenMask {
         filled_voxels: u64,
     ) -> Result<Self, SegmentError> {
         let bad = |why: String| Err(SegmentError::InvalidParts(why));
-        if let Some(offset) = mask.as_slice().iter().position(|&v| v > 1) {
+        let found = foreground(&mask);
+        if let Some(offset) = found.not_binary {
             return bad(format!(
                 "voxel {:?} is {}, not 0 or 1",
                 mask.index_of_linear(offset),
                 mask.as_slice()[offset]
             ));
         }
-        let Some(bbox) = foreground_box(&mask) else { return Err(SegmentError::EmptyMask) };
-        let voxels = mask.as_slice().iter().map(|&v| u64::from(v)).sum::<u64>();
+        let (Some(bbox), voxels) = (found.bbox, found.voxels) else { return Err(SegmentError::EmptyMask) };
         let Some(component) = components.get(chosen) else {
             return bad(format!("chosen component {chosen} of {}", components.len()));
         };
@@ -317,17 +317,52 @@ impl LumenMask {
     }
 }
 
-/// Index bounds of the non-zero voxels, `None` when there is none.
-fn foreground_box(mask: &Volume<u8>) -> Option<IndexBox> {
-    let [ni, nj, _] = mask.dims();
-    let mut bounds: Option<IndexBox> = None;
-    for (offset, _) in mask.as_slice().iter().enumerate().filter(|(_, v)| **v != 0) {
-        let at = [offset % ni, (offset / ni) % nj, offset / (ni * nj)];
-        let b = bounds.get_or_insert(IndexBox { min: at, max: at });
-        b.min = std::array::from_fn(|a| b.min[a].min(at[a]));
-        b.max = std::array::from_fn(|a| b.max[a].max(at[a]));
+/// What a mask holds: its non-zero voxels and their bounds, and the first voxel that is neither 0 nor 1.
+#[derive(Clone, Copy, Default)]
+struct Foreground {
+    voxels: u64,
+    bbox: Option<IndexBox>,
+    not_binary: Option<usize>,
+}
+
+impl Foreground {
+    /// Both together (integers only, so the order of merging cannot change the result's bits).
+    fn merge(self, other: Self) -> Self {
+        let bbox = match (self.bbox, other.bbox) {
+            (Some(a), Some(b)) => Some(IndexBox {
+                min: std::array::from_fn(|x| a.min[x].min(b.min[x])),
+                max: std::array::from_fn(|x| a.max[x].max(b.max[x])),
+            }),
+            (a, b) => a.or(b),
+        };
+        let not_binary = match (self.not_binary, other.not_binary) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        Self { voxels: self.voxels + other.voxels, bbox, not_binary }
     }
-    bounds
+}
+
+/// A mask's [`Foreground`], row by row in parallel (a clinical mask has 10⁸ voxels).
+fn foreground(mask: &Volume<u8>) -> Foreground {
+    use rayon::prelude::*;
+    let [ni, nj, _] = mask.dims();
+    if mask.is_empty() {
+        return Foreground::default();
+    }
+    mask.as_slice()
+        .par_chunks(ni)
+        .enumerate()
+        .map(|(row, voxels)| {
+            let (j, k) = (row % nj, row / nj);
+            let not_binary = voxels.iter().position(|&v| v > 1).map(|i| row * ni + i);
+            let first = voxels.iter().position(|&v| v != 0);
+            let last = voxels.iter().rposition(|&v| v != 0);
+            let bbox = first.zip(last).map(|(lo, hi)| IndexBox { min: [lo, j, k], max: [hi, j, k] });
+            let voxels = voxels.iter().filter(|&&v| v != 0).count() as u64;
+            Foreground { voxels, bbox, not_binary }
+        })
+        .reduce(Foreground::default, Foreground::merge)
 }
 
 /// A 0/1 mask holding the runs of one component.
