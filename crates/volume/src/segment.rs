@@ -105,6 +105,9 @@ pub enum SegmentError {
     /// A mask handed in has no foreground voxel.
     #[error("mask is empty: no non-zero voxel")]
     EmptyMask,
+    /// Parts handed to [`LumenMask::from_parts`] do not make a lumen mask.
+    #[error("lumen mask parts: {0}")]
+    InvalidParts(String),
 }
 
 /// Inclusive index bounds `(i, j, k)`.
@@ -262,6 +265,106 @@ fn reaches_outside(e: &ComponentExtent, dims: [usize; 3], geometry: &Geometry) -
     })
 }
 
+/// Rebuilding a mask from stored parts (e.g. a pipeline's cache): everything the parts imply is checked,
+/// and the figures that follow from the mask are recomputed the way [`segment`] computes them, so a
+/// rebuilt mask equals the original bit for bit.
+impl LumenMask {
+    /// A mask from a 0/1 volume, the component table it was chosen from, which component it grew from,
+    /// and how many voxels hole filling added: the mask must be non-empty, hold only 0 and 1, and its
+    /// voxel count and bounds must be those of component `chosen` plus the filled voxels.
+    pub fn from_parts(
+        mask: Volume<u8>,
+        components: Vec<AirComponent>,
+        chosen: usize,
+        filled_voxels: u64,
+    ) -> Result<Self, SegmentError> {
+        let bad = |why: String| Err(SegmentError::InvalidParts(why));
+        let found = foreground(&mask);
+        if let Some(offset) = found.not_binary {
+            return bad(format!(
+                "voxel {:?} is {}, not 0 or 1",
+                mask.index_of_linear(offset),
+                mask.as_slice()[offset]
+            ));
+        }
+        let (Some(bbox), voxels) = (found.bbox, found.voxels) else { return Err(SegmentError::EmptyMask) };
+        let Some(component) = components.get(chosen) else {
+            return bad(format!("chosen component {chosen} of {}", components.len()));
+        };
+        if component.voxels.checked_add(filled_voxels) != Some(voxels) {
+            let c = component.voxels;
+            return bad(format!(
+                "{voxels} voxels, but component {chosen} has {c} and {filled_voxels} were filled"
+            ));
+        }
+        if component.bbox != bbox {
+            return bad(format!(
+                "mask bounds {bbox:?} differ from component {chosen}'s {:?}",
+                component.bbox
+            ));
+        }
+        let geometry = mask.geometry();
+        let stats = LumenStats {
+            voxels,
+            volume_ml: voxels as f64 * (geometry.voxel_volume_mm3() / 1000.0),
+            bbox,
+            bbox_mm: bbox.physical_bounds(geometry),
+            components,
+            chosen,
+            filled_voxels,
+        };
+        Ok(Self { mask, stats })
+    }
+}
+
+/// What a mask holds: its non-zero voxels and their bounds, and the first voxel that is neither 0 nor 1.
+#[derive(Clone, Copy, Default)]
+struct Foreground {
+    voxels: u64,
+    bbox: Option<IndexBox>,
+    not_binary: Option<usize>,
+}
+
+impl Foreground {
+    /// Both together (integers only, so the order of merging cannot change the result's bits).
+    fn merge(self, other: Self) -> Self {
+        let bbox = match (self.bbox, other.bbox) {
+            (Some(a), Some(b)) => Some(IndexBox {
+                min: std::array::from_fn(|x| a.min[x].min(b.min[x])),
+                max: std::array::from_fn(|x| a.max[x].max(b.max[x])),
+            }),
+            (a, b) => a.or(b),
+        };
+        let not_binary = match (self.not_binary, other.not_binary) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        Self { voxels: self.voxels + other.voxels, bbox, not_binary }
+    }
+}
+
+/// A mask's [`Foreground`], row by row in parallel (a clinical mask has 10⁸ voxels).
+fn foreground(mask: &Volume<u8>) -> Foreground {
+    use rayon::prelude::*;
+    let [ni, nj, _] = mask.dims();
+    if mask.is_empty() {
+        return Foreground::default();
+    }
+    mask.as_slice()
+        .par_chunks(ni)
+        .enumerate()
+        .map(|(row, voxels)| {
+            let (j, k) = (row % nj, row / nj);
+            let not_binary = voxels.iter().position(|&v| v > 1).map(|i| row * ni + i);
+            let first = voxels.iter().position(|&v| v != 0);
+            let last = voxels.iter().rposition(|&v| v != 0);
+            let bbox = first.zip(last).map(|(lo, hi)| IndexBox { min: [lo, j, k], max: [hi, j, k] });
+            let voxels = voxels.iter().filter(|&&v| v != 0).count() as u64;
+            Foreground { voxels, bbox, not_binary }
+        })
+        .reduce(Foreground::default, Foreground::merge)
+}
+
 /// A 0/1 mask holding the runs of one component.
 fn paint(geometry: &Geometry, grid: &RunGrid, comps: &Components, label: usize) -> Volume<u8> {
     use rayon::prelude::*;
@@ -383,6 +486,32 @@ mod tests {
             }
         })
         .unwrap()
+    }
+
+    #[test]
+    fn a_mask_rebuilt_from_its_parts_is_the_same_and_bad_parts_are_refused() {
+        let params = SegmentParams { max_hole_voxels: 1, ..SegmentParams::default() };
+        let lumen = segment(&body(), &params).unwrap();
+        assert_eq!(lumen.stats().filled_voxels, 1, "the speck is filled");
+        let parts = |l: &LumenMask| (l.mask().clone(), l.stats().components.clone(), l.stats().chosen);
+        let (mask, components, chosen) = parts(&lumen);
+        let rebuilt = LumenMask::from_parts(mask.clone(), components.clone(), chosen, 1).unwrap();
+        assert_eq!(rebuilt, lumen);
+
+        let refused = |m: Volume<u8>, c: Vec<AirComponent>, chosen, filled| {
+            matches!(LumenMask::from_parts(m, c, chosen, filled), Err(SegmentError::InvalidParts(_)))
+        };
+        assert!(refused(mask.clone(), components.clone(), chosen, 0), "filled count off by one");
+        assert!(refused(mask.clone(), components.clone(), components.len(), 1), "no such component");
+        assert!(refused(mask.clone(), components.clone(), 1 - chosen.min(1), 1), "another component");
+        let mut two = mask.clone();
+        two.as_slice_mut()[0] = 2;
+        assert!(refused(two, components.clone(), chosen, 1), "a voxel of 2");
+        let mut extra = mask.clone();
+        extra.as_slice_mut()[0] = 1;
+        assert!(refused(extra, components.clone(), chosen, 1), "a voxel outside the component");
+        let empty = mask.map(|_| 0u8);
+        assert_eq!(LumenMask::from_parts(empty, components, chosen, 1), Err(SegmentError::EmptyMask));
     }
 
     #[test]
