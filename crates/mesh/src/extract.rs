@@ -2,6 +2,7 @@
 
 use flyover_volume::{LumenMask, Volume};
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::field::Field;
@@ -193,10 +194,13 @@ pub fn extract(scan: &Volume<i16>, lumen: &LumenMask, params: &MeshParams) -> Re
 /// Removes the pieces of `mesh` smaller than `min_mm2` (and the vertices only they used).
 fn drop_small_pieces(mesh: SurfaceMesh, min_mm2: f64) -> Result<Extraction, MeshError> {
     let pieces = connected_pieces(&mesh, |_| 0);
+    // Triangle areas in parallel, then summed per piece in triangle order: the same bits on any number
+    // of threads.
+    let triangle_area: Vec<f64> =
+        (0..mesh.triangle_count()).into_par_iter().map(|t| mesh.face_area_vector(t).length() / 2.0).collect();
     let mut area = vec![0.0; pieces.count()];
-    // Summed in triangle order: the same bits on any number of threads.
-    for (t, &p) in pieces.piece.iter().enumerate() {
-        area[p as usize] += mesh.face_area_vector(t).length() / 2.0;
+    for (&p, a) in pieces.piece.iter().zip(triangle_area) {
+        area[p as usize] += a;
     }
     let small: Vec<bool> = area.iter().map(|&a| a < min_mm2).collect();
     if !small.contains(&true) {

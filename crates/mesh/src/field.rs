@@ -47,6 +47,17 @@ fn nonzero_span(row: &[u8], bits: u8) -> Span {
     Some((lo as u32, hi as u32))
 }
 
+/// `dst[n] = row[lo + n - 1] | row[lo + n] | row[lo + n + 1]`, neighbours beyond the row left out (the mask
+/// is 0/1, so OR is the maximum): three shifted ORs of whole slices, which vectorise.
+fn dilate_row(row: &[u8], dst: &mut [u8], lo: usize) {
+    let hi = lo + dst.len();
+    dst.copy_from_slice(&row[lo..hi]);
+    let skip_first = usize::from(lo == 0);
+    dst[skip_first..].iter_mut().zip(&row[lo + skip_first - 1..]).for_each(|(d, &r)| *d |= r);
+    let right = &row[lo + 1..];
+    dst.iter_mut().zip(right).for_each(|(d, &r)| *d |= r);
+}
+
 /// Scratch planes for classifying one slice, reused across slices; only spans are ever written, and they
 /// are zeroed again after use.
 struct Scratch {
@@ -167,11 +178,7 @@ impl<'a> Field<'a> {
             let (lo, hi) = (lo.saturating_sub(1) as usize, (hi as usize + 1).min(bi - 1));
             scratch.spans_i[j] = Some((lo as u32, hi as u32));
             let row = &scratch.across_k[j * bi..][..bi];
-            let dst = &mut scratch.along_i[j * bi..][..bi];
-            for i in lo..=hi {
-                // The mask is 0/1, so OR is the maximum.
-                dst[i] = row[i.saturating_sub(1)] | row[i] | row[(i + 1).min(bi - 1)];
-            }
+            dilate_row(row, &mut scratch.along_i[j * bi..][lo..=hi], lo);
         }
         // For integer HU, `hu < iso` is `hu < ceil(iso)`; the clamp keeps every i16 on the right side.
         let below = self.iso.ceil().clamp(f64::from(i16::MIN) - 1.0, f64::from(i16::MAX) + 1.0) as i32;

@@ -56,9 +56,12 @@ pub(crate) fn march(
     let layers = if has_cells { field.dims[2] - 1 } else { 0 };
     let slab_count = layers.div_ceil(SLAB_LAYERS);
     let plane = field.dims[0] * field.dims[1];
+    // The edge tables are big and mostly empty: reuse them across the slabs of a task, and keep tasks few
+    // (a handful per thread) since each makes its own.
+    let per_task = slab_count.div_ceil(4 * rayon::current_num_threads()).max(1);
     let slabs = (0..slab_count)
         .into_par_iter()
-        // The edge tables are big and mostly empty: reuse them across the slabs a thread takes.
+        .with_min_len(per_task)
         .map_init(
             || EdgeTables::new(plane),
             |tables, s| {
@@ -125,7 +128,7 @@ fn merge(slabs: &[Slab], max_triangles: usize) -> Result<RawMesh, Overflow> {
 }
 
 /// Splits `data` into the consecutive pieces that begin at `starts` (ascending, the first 0).
-fn split_at_starts<'d, T>(mut data: &'d mut [T], starts: &[usize]) -> Vec<&'d mut [T]> {
+pub(crate) fn split_at_starts<'d, T>(mut data: &'d mut [T], starts: &[usize]) -> Vec<&'d mut [T]> {
     let mut pieces = Vec::with_capacity(starts.len());
     for (n, &start) in starts.iter().enumerate() {
         let end = starts.get(n + 1).map_or(data.len() + start, |&next| next);
@@ -216,13 +219,21 @@ const SPREAD: [u8; 16] = {
     t
 };
 
-/// Cells skipped at once across a gap between two crossings of a row.
+/// Cells skipped at once across a gap between two crossings of a row, or across the air inside the lumen.
 const SKIP: usize = 16;
 
 /// Whether any voxel of the block is inside; an OR over the block vectorises.
 fn any_inside(block: &[u8]) -> bool {
     block.iter().fold(0, |m, &f| m | f) & INSIDE != 0
 }
+
+/// Whether every voxel of the block is inside; an AND over the block vectorises.
+fn all_inside(block: &[u8]) -> bool {
+    block.iter().fold(INSIDE, |m, &f| m & f) & INSIDE != 0
+}
+
+/// A cell-corner column (one bit per corner row) with all four rows inside.
+const ALL_ROWS: usize = 0b1111;
 
 /// One slab's sweep through its cell layers `k0..k1`.
 struct SlabMarcher<'f, 'a> {
@@ -277,8 +288,14 @@ impl SlabMarcher<'_, '_> {
             let mut low = column(first);
             let mut i = first;
             while i <= last {
-                if low == 0 && i + 1 + SKIP <= bi && rows.iter().all(|r| !any_inside(&r[i + 1..][..SKIP])) {
-                    // Columns i..=i + SKIP are all outside: no surface in these SKIP cells.
+                // Columns i..=i + SKIP all outside, or all inside (the lumen's air): no surface in these SKIP
+                // cells, and column i + SKIP is as column i was.
+                let uniform =
+                    |block_is: fn(&[u8]) -> bool| rows.iter().all(|r| block_is(&r[i + 1..][..SKIP]));
+                let fits = i + 1 + SKIP <= bi;
+                if fits
+                    && ((low == 0 && uniform(|b| !any_inside(b))) || (low == ALL_ROWS && uniform(all_inside)))
+                {
                     i += SKIP;
                     continue;
                 }
@@ -301,9 +318,17 @@ impl SlabMarcher<'_, '_> {
         tables: &mut EdgeTables,
         out: &mut Slab,
     ) -> Result<(), Overflow> {
+        // A cut edge serves up to four of the case's triangles: look it up (or make it) once per cell.
+        let mut ids = [NO_VERTEX; 12];
         for tri in CASES.triangles(case) {
-            let ids = tri.map(|e| self.vertex(at, usize::from(e), tables, out));
-            out.triangles.push(ids);
+            let tri = tri.map(|e| {
+                let e = usize::from(e);
+                if ids[e] == NO_VERTEX {
+                    ids[e] = self.vertex(at, e, tables, out);
+                }
+                ids[e]
+            });
+            out.triangles.push(tri);
         }
         if out.triangles.len() > self.max_triangles { Err(Overflow) } else { Ok(()) }
     }

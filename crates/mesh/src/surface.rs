@@ -3,6 +3,7 @@
 use std::sync::OnceLock;
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::{Adjacency, MeshError};
 
@@ -50,24 +51,28 @@ impl SurfaceMesh {
         if positions.len() != normals.len() {
             return Err(MeshError::AttributeMismatch { positions: positions.len(), normals: normals.len() });
         }
-        if let Some(vertex) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        // Checked in parallel (a million-triangle mesh is tens of ms of checks on one core); each check
+        // reports the first offender, as a serial scan would.
+        if let Some(vertex) = positions.par_iter().position_first(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(MeshError::NonFinitePosition { vertex });
         }
         let unit = |n: &[f32; 3]| {
             let len2 = n.iter().map(|c| c * c).sum::<f32>();
             len2.is_finite() && (len2.sqrt() - 1.0).abs() <= UNIT_TOLERANCE
         };
-        if let Some(vertex) = normals.iter().position(|n| !unit(n)) {
+        if let Some(vertex) = normals.par_iter().position_first(|n| !unit(n)) {
             return Err(MeshError::BadNormal { vertex });
         }
         let vertices = positions.len();
-        for (triangle, t) in triangles.iter().enumerate() {
+        let bad = |t: &[u32; 3]| {
+            t.iter().any(|&v| v as usize >= vertices) || t[0] == t[1] || t[1] == t[2] || t[2] == t[0]
+        };
+        if let Some(triangle) = triangles.par_iter().position_first(bad) {
+            let t = triangles[triangle];
             if let Some(&index) = t.iter().find(|&&v| v as usize >= vertices) {
                 return Err(MeshError::IndexOutOfRange { triangle, index, vertices });
             }
-            if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
-                return Err(MeshError::RepeatedVertex { triangle });
-            }
+            return Err(MeshError::RepeatedVertex { triangle });
         }
         Ok(Self { positions, normals, triangles, adjacency: OnceLock::new() })
     }

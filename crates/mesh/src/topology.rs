@@ -6,6 +6,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use rayon::prelude::*;
 
 use crate::SurfaceMesh;
+use crate::march::split_at_starts;
 
 /// No triangle across this edge: the mesh's boundary.
 pub const NO_NEIGHBOUR: u32 = u32::MAX;
@@ -144,22 +145,40 @@ struct VertexTriangles {
 }
 
 impl VertexTriangles {
+    /// Builds the rows in parallel without atomics: each task owns a contiguous range of vertices, hence a
+    /// contiguous range of the rows, and scans all triangles in order for the corners in its range, so
+    /// every row comes out in increasing triangle order, on any number of threads. The scans are cheap
+    /// sequential reads; the scattered writes, the costly part, are split between the tasks.
     fn new(triangles: &[[u32; 3]], vertex_count: usize) -> Self {
+        let parts = rayon::current_num_threads().clamp(1, vertex_count.max(1));
+        let part_len = vertex_count.div_ceil(parts).max(1);
+        let corners = || triangles.iter().enumerate().flat_map(|(t, tri)| tri.map(|v| (t as u32, v)));
         let mut start = vec![0u32; vertex_count + 1];
-        for &v in triangles.iter().flatten() {
-            start[v as usize + 1] += 1;
-        }
+        start[1..].par_chunks_mut(part_len).enumerate().for_each(|(p, counts)| {
+            let lo = (p * part_len) as u32;
+            for (_, v) in corners() {
+                if let Some(c) = counts.get_mut(v.wrapping_sub(lo) as usize) {
+                    *c += 1;
+                }
+            }
+        });
         for v in 0..vertex_count {
             start[v + 1] += start[v];
         }
-        let mut fill = start.clone();
         let mut around = vec![0u32; 3 * triangles.len()];
-        for (t, tri) in triangles.iter().enumerate() {
-            for &v in tri {
-                around[fill[v as usize] as usize] = t as u32;
-                fill[v as usize] += 1;
+        let row_starts: Vec<usize> = (0..vertex_count).step_by(part_len).map(|v| start[v] as usize).collect();
+        split_at_starts(&mut around, &row_starts).into_par_iter().enumerate().for_each(|(p, rows)| {
+            let lo = p * part_len;
+            let hi = (lo + part_len).min(vertex_count);
+            let base = start[lo];
+            let mut fill: Vec<u32> = start[lo..hi].iter().map(|&s| s - base).collect();
+            for (t, v) in corners() {
+                if let Some(slot) = fill.get_mut((v as usize).wrapping_sub(lo)) {
+                    rows[*slot as usize] = t;
+                    *slot += 1;
+                }
             }
-        }
+        });
         Self { start, triangles: around }
     }
 
