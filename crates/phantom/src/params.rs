@@ -154,6 +154,20 @@ impl PhantomParams {
         Self { seed, ..self }
     }
 
+    /// The same anatomy on a grid `scale` times as fine along each axis: dimensions times `scale`
+    /// (rounded), spacing adjusted so the grid spans the same millimetres, and the partial-volume ramp
+    /// divided by `scale` so it stays about a voxel wide. Varies a scan's size without changing what it
+    /// shows (the scaling study: ½, ¾ and 1 of the clinical grid).
+    pub fn with_grid_scale(self, scale: f64) -> Result<Self, PhantomError> {
+        positive("grid scale", scale, false)?;
+        // Saturates for absurd scales, which validation then rejects as too large.
+        let dims = self.dims.map(|d| (d as f64 * scale).round() as usize);
+        let spacing_mm = [0, 1, 2].map(|a| self.spacing_mm[a] * (self.dims[a] as f64 / dims[a] as f64));
+        let scaled = Self { dims, spacing_mm, partial_volume_mm: self.partial_volume_mm / scale, ..self };
+        scaled.validate()?;
+        Ok(scaled)
+    }
+
     /// The grid's placement: axis-aligned, centred on the LPS origin.
     pub fn geometry(&self) -> Result<Geometry, PhantomError> {
         let spacing = DVec3::from(self.spacing_mm);
@@ -305,6 +319,28 @@ mod tests {
         assert!(e.to_string().contains("folds.depth_mm"), "{e}");
         let hu = TissueHu { air: 50.0, ..small.hu };
         assert!(PhantomParams { hu, ..small }.validate().is_err());
+    }
+
+    #[test]
+    fn grid_scale_keeps_the_extent_and_is_validated() {
+        let c = PhantomParams::preset(Preset::Clinical);
+        let half = c.with_grid_scale(0.5).unwrap();
+        assert_eq!(half.dims, [256, 256, 290]);
+        for a in 0..3 {
+            let (before, after) =
+                (c.dims[a] as f64 * c.spacing_mm[a], half.dims[a] as f64 * half.spacing_mm[a]);
+            assert!((before - after).abs() < 1e-9, "axis {a}: {before} vs {after}");
+        }
+        assert!((half.partial_volume_mm - 2.0 * c.partial_volume_mm).abs() < 1e-12);
+        assert_eq!(c.with_grid_scale(1.0).unwrap(), c);
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let e = c.with_grid_scale(bad).unwrap_err();
+            assert!(e.to_string().contains("grid scale"), "{e}");
+        }
+        let e = c.with_grid_scale(1e-4).unwrap_err();
+        assert!(matches!(e, PhantomError::EmptyGrid { .. }), "{e}");
+        let e = c.with_grid_scale(4.0).unwrap_err();
+        assert!(matches!(e, PhantomError::GridTooLarge { .. }), "{e}");
     }
 
     #[test]
