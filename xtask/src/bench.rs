@@ -26,16 +26,23 @@ struct Row {
 }
 
 /// Best wall time of `REPEAT` calls.
-fn best_of<T>(mut f: impl FnMut() -> T) -> (f64, T) {
+fn best_of<T>(f: impl FnMut() -> T) -> (f64, T) {
+    best_of_n(REPEAT, f)
+}
+
+/// Best wall time of `n` (at least one) calls, and the last call's result. Each result is dropped before
+/// the next call, so two never share the memory (a pipeline run holds the scan and every artifact).
+fn best_of_n<T>(n: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     let mut best = f64::INFINITY;
     let mut out = None;
-    for _ in 0..REPEAT {
+    for _ in 0..n.max(1) {
+        drop(out.take());
         let t = Instant::now();
         let v = f();
         best = best.min(t.elapsed().as_secs_f64());
         out = Some(v);
     }
-    (best, out.expect("REPEAT > 0"))
+    (best, out.expect("at least one call"))
 }
 
 pub(crate) fn run(quick: bool) -> Result<()> {
@@ -64,6 +71,9 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     let lumen_voxels = lumen.stats().voxels as f64;
 
     let peers = Peers::find();
+    // The secondary peers (scipy, scikit-fmm, scikit-image) take minutes and are never the fastest;
+    // --quick compares with the best peer of each stage only.
+    let skip = |flag: &'static str| if quick { vec![flag] } else { Vec::new() };
     let (volume, mask) = (path_str(&volume_path)?, path_str(&mask_path)?);
     let rows = vec![
         Row { stage: "phantom", ours_s: gen_s, throughput: String::new(), peers: Vec::new() },
@@ -77,25 +87,40 @@ pub(crate) fn run(quick: bool) -> Result<()> {
             stage: "distance field",
             ours_s: edt_s,
             throughput: format!("{:.0} Mlumen-voxel/s", lumen_voxels / edt_s / 1e6),
-            peers: peers.run(&["edt", "--mask", mask])?,
+            peers: peers.run(&[&["edt", "--mask", mask][..], &skip("--skip-scipy")[..]].concat())?,
         },
         Row {
             stage: "centerline (EDT + path)",
             ours_s: edt_s + path_s,
             throughput: format!("{} points, {:.0} mm", centerline.len(), centerline.length_mm()),
-            peers: peers.run(&["centerline", "--mask", mask])?,
+            peers: peers.run(&[&["centerline", "--mask", mask][..], &skip("--skip-fmm")[..]].concat())?,
         },
         Row {
             stage: "marching cubes",
             ours_s: mesh_s,
             throughput: format!("{:.1} Mtriangle/s", mesh.triangle_count() as f64 / mesh_s / 1e6),
-            peers: peers.run(&["mc", "--volume", volume, "--mask", mask, "--iso", "-500"])?,
+            peers: peers.run(
+                &[
+                    &["mc", "--volume", volume, "--mask", mask, "--iso", "-500"][..],
+                    &skip("--skip-skimage")[..],
+                ]
+                .concat(),
+            )?,
         },
     ];
+    let rays = rays_row(&mesh, &centerline, &data, &peers)?;
+    // The pipeline below loads its own scan: what the stages above made is not part of its footprint.
+    drop((phantom, lumen, field, centerline, mesh));
     let mut rows = rows;
+    // The peak so far (the stages above) is read before the count restarts for the pipeline alone.
+    let bench_stages_peak = peak_memory_mib();
+    reset_peak_memory();
     rows.extend(pipeline_rows(&volume_path)?);
-    rows.push(rays_row(&mesh, &centerline, &data, &peers)?);
-    let table = table(&rows, peak_memory_mib());
+    let pipeline_peak = peak_memory_mib();
+    rows.push(rays);
+    let scaling = scaling_study(if quick { 1 } else { REPEAT })?;
+    let process_peak = bench_stages_peak.zip(peak_memory_mib()).map(|(a, b)| a.max(b));
+    let table = table(&rows, pipeline_peak, process_peak) + &scaling_table(&scaling);
     println!("{table}");
     write_performance_doc(&table)?;
 
@@ -188,12 +213,137 @@ fn rays_row(
     })
 }
 
+/// Linear scales of the clinical grid in the scaling study: the same anatomy on coarser grids, so voxels
+/// grow as scale³ and triangles about as scale².
+const SCALES: [f64; 3] = [0.5, 0.75, 1.0];
+
+/// How a stage's work is sized: the whole grid, or the surface.
+#[derive(Clone, Copy, PartialEq)]
+enum Size {
+    Voxels,
+    Triangles,
+}
+
+/// The stages of the scaling study, each with the size its work should follow.
+const SCALED_STAGES: [(&str, Size); 7] = [
+    ("segment", Size::Voxels),
+    ("distance field", Size::Voxels),
+    ("centerline path", Size::Voxels),
+    ("marching cubes", Size::Triangles),
+    ("rings", Size::Triangles),
+    ("split + cameras", Size::Triangles),
+    ("coverage, all Table 1 rows", Size::Triangles),
+];
+
+/// One size of the scaling study.
+struct ScalePoint {
+    scale: f64,
+    dims: [usize; 3],
+    triangles: usize,
+    /// Best time of each of [`SCALED_STAGES`], s.
+    seconds: Vec<f64>,
+}
+
+impl ScalePoint {
+    fn size(&self, size: Size) -> f64 {
+        match size {
+            Size::Voxels => self.dims.iter().product::<usize>() as f64,
+            Size::Triangles => self.triangles as f64,
+        }
+    }
+}
+
+/// Every stage (render aside) on the clinical phantom at each of [`SCALES`], best of `repeat` runs each.
+fn scaling_study(repeat: usize) -> Result<Vec<ScalePoint>> {
+    let params = StageParams { render: None, ..StageParams::default() };
+    SCALES
+        .iter()
+        .map(|&scale| {
+            let input = Input::Phantom(PhantomParams::preset(Preset::Clinical).with_grid_scale(scale)?);
+            let mut seconds = vec![f64::INFINITY; SCALED_STAGES.len()];
+            let (mut dims, mut triangles) = ([0; 3], 0);
+            for _ in 0..repeat.max(1) {
+                let run = run_stages(&input, &params)?;
+                let s = &run.report.stages;
+                let coverage = s.coverage.as_ref().context("the coverage stage ran")?;
+                let path_s = s.centerline.seconds - s.centerline.distance_field_seconds;
+                let times = [
+                    s.segment.seconds,
+                    s.centerline.distance_field_seconds,
+                    path_s,
+                    s.mesh.seconds,
+                    s.rings.seconds,
+                    s.split.seconds + s.camera.seconds,
+                    coverage.seconds,
+                ];
+                seconds.iter_mut().zip(times).for_each(|(best, t)| *best = best.min(t));
+                (dims, triangles) = (run.source.scan().dims(), run.mesh.triangle_count());
+            }
+            eprintln!("scaling: scale {scale}: {dims:?} voxels, {triangles} triangles");
+            Ok(ScalePoint { scale, dims, triangles, seconds })
+        })
+        .collect()
+}
+
+/// Least-squares slope of ln y against ln x: the exponent b of y ∝ xᵇ.
+fn log_log_slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = x.iter().zip(y).map(|(a, b)| (a.ln(), b.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let covariance: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let variance: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
+    covariance / variance
+}
+
+/// Whether an exponent means linear growth, within what three noisy timings can tell apart.
+fn growth(exponent: f64) -> &'static str {
+    match exponent {
+        b if b < 0.85 => "sub-linear",
+        b if b <= 1.15 => "linear",
+        _ => "super-linear",
+    }
+}
+
+/// The scaling study as Markdown: times per size, and the fitted exponents.
+fn scaling_table(points: &[ScalePoint]) -> String {
+    let mut md = String::from(
+        "\nScaling (the clinical phantom's anatomy on grids of ½, ¾ and 1 times its resolution \
+        per axis; exponent b of time ∝ sizeᵇ, least squares on log-log; a stage is judged by the size its work \
+        follows):\n\n| stage |",
+    );
+    for p in points {
+        let [i, j, k] = p.dims;
+        md += &format!(" {}: {i}×{j}×{k}, {:.2} M triangles (s) |", p.scale, p.triangles as f64 / 1e6);
+    }
+    md += " b vs voxels | b vs triangles | growth |\n|---|";
+    md += &"---|".repeat(points.len() + 3);
+    md += "\n";
+    let sizes = |size| points.iter().map(|p| p.size(size)).collect::<Vec<_>>();
+    for (n, &(stage, follows)) in SCALED_STAGES.iter().enumerate() {
+        let times: Vec<f64> = points.iter().map(|p| p.seconds[n]).collect();
+        let b = |size| log_log_slope(&sizes(size), &times);
+        md += &format!("| {stage} |");
+        for t in &times {
+            md += &format!(" {t:.3} |");
+        }
+        let by = if follows == Size::Voxels { "voxels" } else { "triangles" };
+        md += &format!(
+            " {:.2} | {:.2} | {} in {by} |\n",
+            b(Size::Voxels),
+            b(Size::Triangles),
+            growth(b(follows))
+        );
+    }
+    md
+}
+
 fn path_str(p: &Path) -> Result<&str> {
     p.to_str().with_context(|| format!("path {} is not UTF-8", p.display()))
 }
 
-/// The results as Markdown: the table, peak memory and the machine.
-fn table(rows: &[Row], peak_mib: Option<f64>) -> String {
+/// The results as Markdown: the table, peak memory (of load → report.json alone, and of the whole bench
+/// process) and the machine.
+fn table(rows: &[Row], pipeline_peak_mib: Option<f64>, process_peak_mib: Option<f64>) -> String {
     let mut md = String::from(
         "| stage | ours (s) | throughput | peer | peer (s) | ours / peer |\n|---|---|---|---|---|---|\n",
     );
@@ -211,9 +361,12 @@ fn table(rows: &[Row], peak_mib: Option<f64>) -> String {
             );
         }
     }
-    md += &match peak_mib {
-        Some(m) => format!("\npeak memory (the whole bench process): {m:.0} MiB\n"),
-        None => "\npeak memory: not available on this platform\n".to_owned(),
+    md += &match (pipeline_peak_mib, process_peak_mib) {
+        (Some(p), Some(m)) => format!(
+            "\npeak memory, load -> report.json (resident, the pipeline run alone): {p:.0} MiB; \
+             the whole bench process (peers aside): {m:.0} MiB\n"
+        ),
+        _ => "\npeak memory: not available on this platform\n".to_owned(),
     };
     md += &format!("\nmachine: {}\n", machine());
     md
@@ -250,6 +403,14 @@ fn write_performance_doc(table: &str) -> Result<()> {
 /// Where `cargo xtask bench` puts its table in `docs/performance.md`.
 const BEGIN: &str = "<!-- bench results: begin (written by cargo xtask bench) -->";
 const END: &str = "<!-- bench results: end -->";
+
+/// Starts the peak-resident-memory count afresh (Linux: `clear_refs` 5 resets `VmHWM`); where that is not
+/// possible the later peak covers the whole process, as the table then says nothing else.
+fn reset_peak_memory() {
+    if std::fs::write("/proc/self/clear_refs", "5").is_err() {
+        eprintln!("peak memory: cannot reset it here; the load -> report.json figure is the process's");
+    }
+}
 
 /// Peak resident memory of this process, from `/proc/self/status` (Linux).
 fn peak_memory_mib() -> Option<f64> {
@@ -295,5 +456,20 @@ impl Peers {
             }
         }
         Ok(found)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exponents_of_power_laws() {
+        let x = [1.0, 3.375, 8.0];
+        let square: Vec<f64> = x.iter().map(|v| 0.2 * v * v).collect();
+        assert!((log_log_slope(&x, &square) - 2.0).abs() < 1e-12);
+        let root: Vec<f64> = x.iter().map(|v: &f64| 5.0 * v.sqrt()).collect();
+        assert!((log_log_slope(&x, &root) - 0.5).abs() < 1e-12);
+        assert_eq!([0.5, 1.0, 1.3].map(growth), ["sub-linear", "linear", "super-linear"]);
     }
 }
