@@ -5,6 +5,7 @@
 
 mod bench;
 mod fetch;
+mod fuzz;
 mod golden;
 mod goldens;
 mod table1;
@@ -29,6 +30,9 @@ tasks:
                         (--bless rewrites them: only for a change you understand)
   fetch-data            download the real test scans (TotalSegmentator 2.18.0 sdist, sha256-checked)
                         into data/totalsegmentator/; does nothing when they are there and intact
+  fuzz [--target NAME] [--seconds N]
+                        the libFuzzer targets of fuzz/ (nifti, nrrd, metaimage, dicom; needs nightly
+                        and cargo-fuzz), each for N s (default 600), after rewriting fuzz/seeds/
   test                  the test suite: cargo test --workspace, then golden
   table1 [--out DIR]    the paper's Table 1 (coverage of fly-through and fly-over, antegrade /
                         retrograde / both) on three clinical phantoms, seeds 1-3, as Markdown and
@@ -44,6 +48,7 @@ fn main() -> Result<()> {
         "pipeline" => pipeline(rest),
         "golden" => goldens::check(flag(rest, "--bless")),
         "fetch-data" => fetch::run(),
+        "fuzz" => fuzz::run(option(rest, "--target")?, option(rest, "--seconds")?),
         "test" => test(),
         "bench" => bench::run(flag(rest, "--quick")),
         "table1" => table1::run(&PathBuf::from(option(rest, "--out")?.unwrap_or("out"))),

@@ -24,6 +24,7 @@ use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 
 use dicom_dictionary_std::{tags, uids};
+use dicom_object::file::ReadPreamble;
 use dicom_object::{DefaultDicomObject, OpenFileOptions};
 use dicom_pixeldata::{ConvertOptions, ModalityLutOption, PixelDecoder, Rescale};
 use glam::{DMat3, DVec3};
@@ -222,7 +223,27 @@ pub fn read_dicom_series<T: Voxel>(dir: &Path) -> Result<Volume<T>, DicomError> 
 
 /// Reads a series from `dir` as `options` say.
 pub fn read_dicom_series_with<T: Voxel>(dir: &Path, options: &DicomOptions) -> Result<Volume<T>, DicomError> {
-    let (slices, skipped) = scan_folder(dir)?;
+    read_series(dir, &Files::folder(dir)?, options)
+}
+
+/// Reads a series handed in as files in memory, each a `(path, bytes)` pair, as
+/// [`read_dicom_series_with`] reads a folder holding them: `dir` and the paths only label errors (and the
+/// paths order the files as a folder listing would). Fuzz-friendly: any bytes give a volume or a
+/// [`DicomError`], never a panic, and the voxel buffer stays within `options.limits`.
+pub fn read_dicom_series_from<T: Voxel>(
+    dir: &Path,
+    files: &[(&Path, &[u8])],
+    options: &DicomOptions,
+) -> Result<Volume<T>, DicomError> {
+    read_series(dir, &Files::memory(files), options)
+}
+
+fn read_series<T: Voxel>(
+    dir: &Path,
+    files: &Files<'_>,
+    options: &DicomOptions,
+) -> Result<Volume<T>, DicomError> {
+    let (slices, skipped) = scan(files)?;
     if slices.is_empty() {
         return Err(DicomError::NoImages { dir: dir.to_owned(), skipped });
     }
@@ -244,14 +265,89 @@ pub fn read_dicom_series_with<T: Voxel>(dir: &Path, options: &DicomOptions) -> R
     let mut data = vec![T::from_f64(0.0); rows * cols * series.len()];
     // Slices decode independently; each writes its own chunk, so the result is the same for any thread
     // count.
-    data.par_chunks_mut(rows * cols).zip(&series).try_for_each(|(out, slice)| decode_slice(slice, out))?;
+    data.par_chunks_mut(rows * cols)
+        .zip(&series)
+        .try_for_each(|(out, slice)| decode_slice(files, slice, out))?;
     Ok(Volume::from_vec([cols, rows, series.len()], data, geometry)
         .expect("one chunk of rows × cols per slice"))
+}
+
+/// The files of a series, in path order: on disk, or in memory.
+enum Files<'a> {
+    Folder(Vec<PathBuf>),
+    Memory(Vec<(&'a Path, &'a [u8])>),
+}
+
+impl<'a> Files<'a> {
+    /// The regular files of `dir` (not its subfolders).
+    fn folder(dir: &Path) -> Result<Self, DicomError> {
+        let io = |source| DicomError::Io { path: dir.to_owned(), source };
+        let mut paths = Vec::new();
+        for entry in fs::read_dir(dir).map_err(io)? {
+            let entry = entry.map_err(io)?;
+            if entry.file_type().map_err(io)?.is_file() {
+                paths.push(entry.path());
+            }
+        }
+        paths.sort();
+        Ok(Files::Folder(paths))
+    }
+
+    fn memory(files: &[(&'a Path, &'a [u8])]) -> Self {
+        let mut files = files.to_vec();
+        files.sort_by_key(|(path, _)| *path);
+        Files::Memory(files)
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Files::Folder(paths) => paths.len(),
+            Files::Memory(files) => files.len(),
+        }
+    }
+
+    fn path(&self, at: usize) -> &Path {
+        match self {
+            Files::Folder(paths) => &paths[at],
+            Files::Memory(files) => files[at].0,
+        }
+    }
+
+    /// The bytes of file `at`, from its start.
+    fn open(&self, at: usize) -> Result<Box<dyn Read + '_>, DicomError> {
+        match self {
+            Files::Folder(paths) => {
+                let file = fs::File::open(&paths[at])
+                    .map_err(|source| DicomError::Io { path: paths[at].clone(), source })?;
+                Ok(Box::new(io::BufReader::new(file)))
+            }
+            Files::Memory(files) => Ok(Box::new(files[at].1)),
+        }
+    }
+
+    /// Parses file `at` as a DICOM Part 10 file (preamble, `DICM`, meta group), up to `read_until` when
+    /// given.
+    fn object(
+        &self,
+        at: usize,
+        read_until: Option<dicom_object::Tag>,
+    ) -> Result<DefaultDicomObject, DicomError> {
+        let options = OpenFileOptions::new().read_preamble(ReadPreamble::Always);
+        let options = match read_until {
+            Some(tag) => options.read_until(tag),
+            None => options,
+        };
+        options
+            .from_reader(self.open(at)?)
+            .map_err(|e| DicomError::Unreadable { file: self.path(at).to_owned(), message: e.to_string() })
+    }
 }
 
 /// The attributes of one image that place it in the volume.
 #[derive(Clone, Debug)]
 struct Slice {
+    /// Which of the series' files.
+    file: usize,
     path: PathBuf,
     series: String,
     modality: String,
@@ -266,21 +362,12 @@ struct Slice {
     rescale: Rescale,
 }
 
-/// Every image's attributes (files in name order), and how many files were skipped.
-fn scan_folder(dir: &Path) -> Result<(Vec<Slice>, usize), DicomError> {
-    let io = |source| DicomError::Io { path: dir.to_owned(), source };
-    let mut paths = Vec::new();
-    for entry in fs::read_dir(dir).map_err(io)? {
-        let entry = entry.map_err(io)?;
-        if entry.file_type().map_err(io)?.is_file() {
-            paths.push(entry.path());
-        }
-    }
-    paths.sort();
+/// Every image's attributes (files in path order), and how many files were skipped.
+fn scan(files: &Files<'_>) -> Result<(Vec<Slice>, usize), DicomError> {
     let mut slices = Vec::new();
     let mut skipped = 0;
-    for path in paths {
-        match read_slice(&path)? {
+    for at in 0..files.len() {
+        match read_slice(files, at)? {
             Some(slice) => slices.push(slice),
             None => skipped += 1,
         }
@@ -289,24 +376,22 @@ fn scan_folder(dir: &Path) -> Result<(Vec<Slice>, usize), DicomError> {
 }
 
 /// Whether the file has the DICOM Part 10 marker after its 128-byte preamble.
-fn has_dicom_marker(path: &Path) -> Result<bool, DicomError> {
+fn has_dicom_marker(files: &Files<'_>, at: usize) -> Result<bool, DicomError> {
     let mut head = [0u8; 132];
-    let mut file = fs::File::open(path).map_err(|source| DicomError::Io { path: path.to_owned(), source })?;
-    match file.read_exact(&mut head) {
+    match files.open(at)?.read_exact(&mut head) {
         Ok(()) => Ok(&head[128..] == b"DICM"),
         Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => Ok(false),
-        Err(source) => Err(DicomError::Io { path: path.to_owned(), source }),
+        Err(source) => Err(DicomError::Io { path: files.path(at).to_owned(), source }),
     }
 }
 
-/// The slice attributes of a DICOM image file; `None` for a file that is not one.
-fn read_slice(path: &Path) -> Result<Option<Slice>, DicomError> {
-    if !has_dicom_marker(path)? {
+/// The slice attributes of DICOM image file `at`; `None` for a file that is not one.
+fn read_slice(files: &Files<'_>, at: usize) -> Result<Option<Slice>, DicomError> {
+    if !has_dicom_marker(files, at)? {
         return Ok(None);
     }
-    let unreadable =
-        |e: dicom_object::ReadError| DicomError::Unreadable { file: path.to_owned(), message: e.to_string() };
-    let obj = OpenFileOptions::new().read_until(tags::PIXEL_DATA).open_file(path).map_err(unreadable)?;
+    let path = files.path(at);
+    let obj = files.object(at, Some(tags::PIXEL_DATA))?;
     if uid(obj.meta().media_storage_sop_class_uid()) == uids::MEDIA_STORAGE_DIRECTORY_STORAGE
         || element(&obj, tags::ROWS).is_none()
     {
@@ -334,6 +419,7 @@ fn read_slice(path: &Path) -> Result<Option<Slice>, DicomError> {
     }
     let intercept = a.optional_number(tags::RESCALE_INTERCEPT, "RescaleIntercept")?.unwrap_or(0.0);
     Ok(Some(Slice {
+        file: at,
         path: path.to_owned(),
         series: a.text(tags::SERIES_INSTANCE_UID).map(|s| uid(&s).to_owned()).unwrap_or_default(),
         modality: a.text(tags::MODALITY).unwrap_or_default(),
@@ -452,6 +538,14 @@ fn arrange(dir: &Path, mut slices: Vec<Slice>) -> Result<(Vec<Slice>, Geometry),
     let row = DVec3::new(o[0], o[1], o[2]);
     let col = DVec3::new(o[3], o[4], o[5]);
     let normal = row.cross(col);
+    let [row_spacing, col_spacing] = slices[0].pixel_spacing;
+    let placement = |origin, step| {
+        Geometry::new(origin, DVec3::new(col_spacing, row_spacing, step), DMat3::from_cols(row, col, normal))
+            .map_err(|source| DicomError::Geometry { dir: dir.to_owned(), source })
+    };
+    // Positions are measured along the normal, which only means something for orthonormal cosines: check
+    // them (and the pixel spacing) now, with a stand-in step, before blaming the positions.
+    placement(slices[0].position, 1.0)?;
     let along = |s: &Slice| s.position.dot(normal);
     slices.sort_by(|a, b| along(a).total_cmp(&along(b)));
     let positions: Vec<f64> = slices.iter().map(along).collect();
@@ -464,10 +558,7 @@ fn arrange(dir: &Path, mut slices: Vec<Slice>) -> Result<(Vec<Slice>, Geometry),
             return Err(DicomError::OffAxis { file: s.path.clone(), offset_mm: off_axis });
         }
     }
-    let [row_spacing, col_spacing] = slices[0].pixel_spacing;
-    let geometry =
-        Geometry::new(origin, DVec3::new(col_spacing, row_spacing, step), DMat3::from_cols(row, col, normal))
-            .map_err(|source| DicomError::Geometry { dir: dir.to_owned(), source })?;
+    let geometry = placement(origin, step)?;
     Ok((slices, geometry))
 }
 
@@ -524,10 +615,9 @@ fn check_steps(slices: &[Slice], along: &[f64]) -> Result<f64, DicomError> {
 }
 
 /// Decodes one slice's pixels into `out` (rows × columns voxels), rescaled.
-fn decode_slice<T: Voxel>(slice: &Slice, out: &mut [T]) -> Result<(), DicomError> {
+fn decode_slice<T: Voxel>(files: &Files<'_>, slice: &Slice, out: &mut [T]) -> Result<(), DicomError> {
     let file = || slice.path.clone();
-    let obj = dicom_object::open_file(&slice.path)
-        .map_err(|e| DicomError::Unreadable { file: file(), message: e.to_string() })?;
+    let obj = files.object(slice.file, None)?;
     let decoded = obj
         .decode_pixel_data()
         .map_err(|e| DicomError::Unreadable { file: file(), message: format!("pixel data: {e}") })?;
@@ -555,6 +645,7 @@ mod tests {
     /// An axial slice of series `series` at height `z`, 2 × 3 pixels of 0.5 × 0.75 mm.
     fn slice(series: &str, z: f64) -> Slice {
         Slice {
+            file: 0,
             path: PathBuf::from(format!("{series}-{z}.dcm")),
             series: series.to_owned(),
             modality: "CT".to_owned(),

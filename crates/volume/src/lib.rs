@@ -39,14 +39,18 @@ mod volume;
 mod voxel;
 
 pub use atomic::write_atomically;
-pub use dicom::{DicomError, DicomOptions, read_dicom_series, read_dicom_series_with};
+pub use dicom::{
+    DicomError, DicomOptions, read_dicom_series, read_dicom_series_from, read_dicom_series_with,
+};
 pub use geometry::{Geometry, GeometryError};
-pub use metaimage::{read_metaimage, read_metaimage_from, read_metaimage_with};
+pub use metaimage::{read_metaimage, read_metaimage_detached_from, read_metaimage_from, read_metaimage_with};
 pub use nifti::{
     GZIP_LEVEL, MAX_VOXELS, NiftiError, NiftiTransform, ReadLimits, read_nifti, read_nifti_from,
     read_nifti_with, write_nifti, write_nifti_to,
 };
-pub use nrrd::{read_nrrd, read_nrrd_from, read_nrrd_with, write_nrrd, write_nrrd_to};
+pub use nrrd::{
+    read_nrrd, read_nrrd_detached_from, read_nrrd_from, read_nrrd_with, write_nrrd, write_nrrd_to,
+};
 pub use rawimage::{MAX_HEADER_BYTES, RawImageError};
 pub use read::{ReadError, ReadOptions, VolumeFormat, read_volume, read_volume_with};
 pub use segment::{

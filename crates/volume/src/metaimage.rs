@@ -26,7 +26,7 @@ use std::path::Path;
 use glam::{DMat3, DVec3};
 
 use crate::element::ElementType;
-use crate::rawimage::{Fields, Payload, RawImageError, read_header, read_payload};
+use crate::rawimage::{DataFile, Fields, Payload, RawImageError, read_header, read_payload};
 use crate::{Geometry, ReadLimits, Volume, Voxel};
 
 /// MetaIO's element type names (`MET_LONG` is 4 bytes there, as in MetaIO's own size table).
@@ -56,7 +56,7 @@ pub fn read_metaimage<T: Voxel>(path: &Path) -> Result<Volume<T>, RawImageError>
 pub fn read_metaimage_with<T: Voxel>(path: &Path, limits: &ReadLimits) -> Result<Volume<T>, RawImageError> {
     let name = path.display().to_string();
     let file = File::open(path).map_err(|source| RawImageError::Io { name: name.clone(), source })?;
-    read_stream(BufReader::new(file), &name, limits, Some(path.parent().unwrap_or(Path::new(""))))
+    read_stream(BufReader::new(file), &name, limits, DataFile::Beside(path.parent().unwrap_or(Path::new(""))))
 }
 
 /// Reads a MetaImage with `ElementDataFile = LOCAL` held in memory; `name` labels errors. Fuzz-friendly:
@@ -66,33 +66,36 @@ pub fn read_metaimage_from<T: Voxel>(
     name: &str,
     limits: &ReadLimits,
 ) -> Result<Volume<T>, RawImageError> {
-    read_stream(bytes, name, limits, None)
+    read_stream(bytes, name, limits, DataFile::Missing)
+}
+
+/// Reads a detached MetaImage held in memory: `header` is the `.mhd` text and `data` the bytes of the data
+/// file its `ElementDataFile` names (whatever it calls it); `name` labels errors. A `LOCAL` header reads as
+/// [`read_metaimage_from`] reads it, and `data` are not looked at. Fuzz-friendly, as
+/// [`read_metaimage_from`].
+pub fn read_metaimage_detached_from<T: Voxel>(
+    header: &[u8],
+    data: &[u8],
+    name: &str,
+    limits: &ReadLimits,
+) -> Result<Volume<T>, RawImageError> {
+    read_stream(header, name, limits, DataFile::Bytes(data))
 }
 
 fn read_stream<T: Voxel>(
     mut reader: impl BufRead,
     name: &str,
     limits: &ReadLimits,
-    dir: Option<&Path>,
+    data_file: DataFile<'_>,
 ) -> Result<Volume<T>, RawImageError> {
     let text = read_header(&mut reader, name, |line| line.trim_start().starts_with("ElementDataFile"))?;
     let header = parse_header(&text, name, limits)?;
-    let voxels = match (header.data_file, dir) {
-        (None, _) => read_local(reader, &header, name)?,
-        (Some(file), Some(dir)) => {
-            let path = dir.join(file);
-            let data_name = path.display().to_string();
-            let io = |source| RawImageError::Io { name: data_name.clone(), source };
-            let data = File::open(&path).map_err(io)?;
-            let length = data.metadata().map_err(io)?.len();
-            check_compressed_size(&header, length, &data_name)?;
-            read_payload(BufReader::new(data), &header.payload, &data_name)?
-        }
-        (Some(file), None) => {
-            return Err(RawImageError::DetachedInMemory {
-                name: name.to_owned(),
-                data_file: file.to_owned(),
-            });
+    let voxels = match header.data_file {
+        None => read_local(reader, &header, name)?,
+        Some(file) => {
+            let data = data_file.open(file, name)?;
+            check_compressed_size(&header, data.length, &data.name)?;
+            read_payload(data.reader, &header.payload, &data.name)?
         }
     };
     Ok(Volume::from_vec(header.payload.dims, voxels, header.geometry)
@@ -238,8 +241,6 @@ mod tests {
     use flate2::Compression;
     use flate2::write::ZlibEncoder;
 
-    use crate::GeometryError;
-
     const LIMITS: ReadLimits = ReadLimits { max_voxels: crate::MAX_VOXELS };
 
     /// A 2×2×3 MET_SHORT image, little endian, a 90° turn about z, voxel values 0..12 minus 5.
@@ -319,67 +320,13 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    // The shared hostile cases (sizes, spacing, directions, short or long data, truncated compressed data)
+    // run over NRRD and MetaImage in `tests/hostile.rs`; what is left here is MetaImage's own fields.
     #[test]
-    fn hostile_huge_dims_refused_before_allocating() {
-        for sizes in ["100000 100000 100000", "18446744073709551615 2 2"] {
-            let err = read(&file(&header(&[("2 2 3", sizes)]))).unwrap_err();
-            assert!(matches!(err, RawImageError::TooManyVoxels { .. }), "{err}");
-        }
-    }
-
-    #[test]
-    fn hostile_zero_or_negative_sizes() {
-        for (sizes, axis) in [("0 2 3", 0), ("2 -1 3", 1), ("2 2 1e3", 2)] {
-            let err =
-                read(&file(&header(&[("DimSize = 2 2 3", &format!("DimSize = {sizes}"))]))).unwrap_err();
-            assert!(matches!(err, RawImageError::BadSize { axis: a, .. } if a == axis), "{err}");
-        }
-    }
-
-    #[test]
-    fn hostile_spacing_zero_nan_inf() {
-        let err = read(&file(&header(&[("0.5 0.75 2", "0.5 0 2")]))).unwrap_err();
-        assert!(matches!(err, RawImageError::Geometry { source: GeometryError::BadSpacing(_), .. }), "{err}");
-        let err = read(&file(&header(&[("0.5 0.75 2", "0.5 -0.75 2")]))).unwrap_err();
-        assert!(matches!(err, RawImageError::Geometry { source: GeometryError::BadSpacing(_), .. }), "{err}");
-        for bad in ["0.5 nan 2", "0.5 inf 2", "0.5 0.75"] {
-            let err = read(&file(&header(&[("0.5 0.75 2", bad)]))).unwrap_err();
-            assert!(matches!(err, RawImageError::BadValue { field: "ElementSpacing", .. }), "{bad}: {err}");
-        }
-    }
-
-    #[test]
-    fn hostile_non_rotation_matrix() {
-        let err = read(&file(&header(&[("0 1 0 -1 0 0 0 0 1", "1 1 0 0 1 0 0 0 1")]))).unwrap_err();
-        assert!(
-            matches!(err, RawImageError::Geometry { source: GeometryError::BadDirection(_), .. }),
-            "{err}"
-        );
-    }
-
-    #[test]
-    fn hostile_data_shorter_or_longer_than_header() {
-        let bytes = file(&header(&[]));
-        let err = read(&bytes[..bytes.len() - 3]).unwrap_err();
-        assert!(
-            matches!(err, RawImageError::TruncatedData { expected_bytes: 24, found_bytes: 21, .. }),
-            "{err}"
-        );
-        let mut longer = bytes.clone();
-        longer.push(7);
-        assert!(matches!(read(&longer), Err(RawImageError::TrailingData { .. })));
-    }
-
-    #[test]
-    fn hostile_truncated_or_mis_sized_compressed_data() {
+    fn hostile_mis_sized_compressed_data() {
         let bytes = compressed_file();
         let err = read(&bytes[..bytes.len() - 5]).unwrap_err();
         assert!(matches!(err, RawImageError::BadValue { field: "CompressedDataSize", .. }), "{err}");
-        let data = zlib_voxels();
-        let mut truncated = header(&[("CompressedData = False", "CompressedData = True")]).into_bytes();
-        truncated.extend(&data[..data.len() - 5]);
-        let err = read(&truncated).unwrap_err();
-        assert!(matches!(err, RawImageError::CorruptCompressed { .. }), "{err}");
     }
 
     #[test]

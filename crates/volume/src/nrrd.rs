@@ -30,7 +30,7 @@ use glam::{DMat3, DVec3};
 
 use crate::atomic::write_atomically;
 use crate::element::{ElementType, write_voxels};
-use crate::rawimage::{Fields, Payload, RawImageError, parse_finite, read_header, read_payload};
+use crate::rawimage::{DataFile, Fields, Payload, RawImageError, parse_finite, read_header, read_payload};
 use crate::{GZIP_LEVEL, Geometry, ReadLimits, Volume, Voxel};
 
 /// The NRRD type names of each element type, the first being the one written.
@@ -67,7 +67,7 @@ pub fn read_nrrd<T: Voxel>(path: &Path) -> Result<Volume<T>, RawImageError> {
 pub fn read_nrrd_with<T: Voxel>(path: &Path, limits: &ReadLimits) -> Result<Volume<T>, RawImageError> {
     let name = path.display().to_string();
     let file = File::open(path).map_err(|source| RawImageError::Io { name: name.clone(), source })?;
-    read_stream(BufReader::new(file), &name, limits, Some(path.parent().unwrap_or(Path::new(""))))
+    read_stream(BufReader::new(file), &name, limits, DataFile::Beside(path.parent().unwrap_or(Path::new(""))))
 }
 
 /// Reads an NRRD file with attached data held in memory; `name` labels errors. Fuzz-friendly: any input
@@ -77,7 +77,19 @@ pub fn read_nrrd_from<T: Voxel>(
     name: &str,
     limits: &ReadLimits,
 ) -> Result<Volume<T>, RawImageError> {
-    read_stream(bytes, name, limits, None)
+    read_stream(bytes, name, limits, DataFile::Missing)
+}
+
+/// Reads a detached NRRD held in memory: `header` is the `.nhdr` text and `data` the bytes of the data file
+/// it names (whatever it calls it); `name` labels errors. A header with attached data reads as
+/// [`read_nrrd_from`] reads it, and `data` are not looked at. Fuzz-friendly, as [`read_nrrd_from`].
+pub fn read_nrrd_detached_from<T: Voxel>(
+    header: &[u8],
+    data: &[u8],
+    name: &str,
+    limits: &ReadLimits,
+) -> Result<Volume<T>, RawImageError> {
+    read_stream(header, name, limits, DataFile::Bytes(data))
 }
 
 /// Writes `vol` to `path` atomically as `.nrrd` with attached gzip data.
@@ -93,29 +105,20 @@ pub fn write_nrrd_to<T: Voxel>(vol: &Volume<T>, mut out: impl Write) -> Result<(
         .map_err(|source| RawImageError::Io { name: "output stream".to_owned(), source })
 }
 
-/// Header, then data from the same stream or from the data file beside the header (`dir`).
+/// Header, then data from the same stream or from the data file the header names.
 fn read_stream<T: Voxel>(
     mut reader: impl BufRead,
     name: &str,
     limits: &ReadLimits,
-    dir: Option<&Path>,
+    data_file: DataFile<'_>,
 ) -> Result<Volume<T>, RawImageError> {
     let text = read_header(&mut reader, name, str::is_empty)?;
     let header = parse_header(&text, name, limits)?;
-    let voxels = match (header.data_file, dir) {
-        (None, _) => read_payload(reader, &header.payload, name)?,
-        (Some(file), Some(dir)) => {
-            let path = dir.join(file);
-            let data_name = path.display().to_string();
-            let data =
-                File::open(&path).map_err(|source| RawImageError::Io { name: data_name.clone(), source })?;
-            read_payload(BufReader::new(data), &header.payload, &data_name)?
-        }
-        (Some(file), None) => {
-            return Err(RawImageError::DetachedInMemory {
-                name: name.to_owned(),
-                data_file: file.to_owned(),
-            });
+    let voxels = match header.data_file {
+        None => read_payload(reader, &header.payload, name)?,
+        Some(file) => {
+            let data = data_file.open(file, name)?;
+            read_payload(data.reader, &header.payload, &data.name)?
         }
     };
     Ok(Volume::from_vec(header.payload.dims, voxels, header.geometry)
@@ -277,7 +280,6 @@ fn header_text<T: Voxel>(vol: &Volume<T>) -> String {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::GeometryError;
 
     const LIMITS: ReadLimits = ReadLimits { max_voxels: crate::MAX_VOXELS };
 
@@ -371,32 +373,11 @@ mod tests {
         }
     }
 
+    // The shared hostile cases (sizes, spacing, directions, short or long data, truncated gzip) run over
+    // NRRD and MetaImage in `tests/hostile.rs`; what is left here is NRRD's own syntax.
     #[test]
-    fn hostile_huge_dims_refused_before_allocating() {
-        for sizes in ["100000 100000 100000", "18446744073709551615 2 2", "4294967296 4294967296 2"] {
-            let err = read(&file(&header(&[("2 2 3", sizes)]))).unwrap_err();
-            assert!(matches!(err, RawImageError::TooManyVoxels { .. }), "{err}");
-        }
-        let err =
-            read_nrrd_from::<i16>(&file(&header(&[])), "t", &ReadLimits { max_voxels: 11 }).unwrap_err();
-        assert!(matches!(err, RawImageError::TooManyVoxels { voxels: 12, limit: 11, .. }), "{err}");
-    }
-
-    #[test]
-    fn hostile_zero_or_negative_sizes() {
-        for (sizes, axis) in [("0 2 3", 0), ("2 -2 3", 1), ("2 2 3.5", 2), ("2 2 x", 2)] {
-            let err = read(&file(&header(&[("2 2 3", sizes)]))).unwrap_err();
-            assert!(matches!(err, RawImageError::BadSize { axis: a, .. } if a == axis), "{err}");
-        }
-        let err = read(&file(&header(&[("2 2 3", "2 2")]))).unwrap_err();
-        assert!(matches!(err, RawImageError::BadValue { field: "sizes", .. }), "{err}");
-    }
-
-    #[test]
-    fn hostile_spacing_zero_nan_inf() {
-        let err = read(&file(&header(&[("(0,0,2)", "(0,0,0)")]))).unwrap_err();
-        assert!(matches!(err, RawImageError::Geometry { source: GeometryError::BadSpacing(_), .. }), "{err}");
-        for bad in ["(0,0,nan)", "(0,0,inf)", "(0,0)", "(0,0,2"] {
+    fn hostile_malformed_vectors_spacings_and_limit() {
+        for bad in ["(0,0)", "(0,0,2", "(0,0,2)(0,1,0)"] {
             let err = read(&file(&header(&[("(0,0,2)", bad)]))).unwrap_err();
             assert!(matches!(err, RawImageError::BadValue { field: "space directions", .. }), "{bad}: {err}");
         }
@@ -406,41 +387,9 @@ mod tests {
             ("space origin: (10,20,30)\n", ""),
         ]);
         assert!(matches!(read(&file(&text)), Err(RawImageError::BadValue { field: "spacings", .. })));
-    }
-
-    #[test]
-    fn hostile_non_rotation_directions() {
-        let err = read(&file(&header(&[("(0,0.5,0)", "(0.5,0.5,0)")]))).unwrap_err();
-        assert!(
-            matches!(err, RawImageError::Geometry { source: GeometryError::BadDirection(_), .. }),
-            "{err}"
-        );
-    }
-
-    #[test]
-    fn hostile_data_shorter_or_longer_than_header() {
-        let bytes = file(&header(&[]));
-        let err = read(&bytes[..bytes.len() - 1]).unwrap_err();
-        assert!(
-            matches!(err, RawImageError::TruncatedData { expected_bytes: 24, found_bytes: 23, .. }),
-            "{err}"
-        );
-        let mut longer = bytes.clone();
-        longer.push(0);
-        assert!(matches!(read(&longer), Err(RawImageError::TrailingData { .. })));
-        let err = read(header(&[]).trim_end().as_bytes()).unwrap_err();
-        assert!(matches!(err, RawImageError::TruncatedData { found_bytes: 0, .. }), "{err}");
-    }
-
-    #[test]
-    fn hostile_truncated_gzip() {
-        let v = read(&file(&header(&[]))).unwrap();
-        let mut bytes = Vec::new();
-        write_nrrd_to(&v, &mut bytes).unwrap();
-        for cut in [bytes.len() - 4, bytes.len() - 12] {
-            let err = read(&bytes[..cut]).unwrap_err();
-            assert!(matches!(err, RawImageError::CorruptCompressed { .. }), "{err}");
-        }
+        let err =
+            read_nrrd_from::<i16>(&file(&header(&[])), "t", &ReadLimits { max_voxels: 11 }).unwrap_err();
+        assert!(matches!(err, RawImageError::TooManyVoxels { voxels: 12, limit: 11, .. }), "{err}");
     }
 
     #[test]

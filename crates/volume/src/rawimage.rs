@@ -9,7 +9,9 @@
 //! decompress are errors.
 
 use std::collections::BTreeMap;
-use std::io::{self, BufRead, Read};
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, Read};
+use std::path::Path;
 
 use flate2::bufread::{MultiGzDecoder, ZlibDecoder};
 use glam::{DMat3, DVec3};
@@ -360,6 +362,49 @@ pub(crate) fn read_header(
         name: name.to_owned(),
         problem: "the header is not UTF-8 text",
     })
+}
+
+/// Where the voxels of a header that names a separate data file come from.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum DataFile<'a> {
+    /// The file the header names, in this folder (the header's own).
+    Beside(&'a Path),
+    /// These bytes, whatever the header calls the file.
+    Bytes(&'a [u8]),
+    /// Nowhere: the header was handed in as bytes alone.
+    Missing,
+}
+
+/// An opened data file: its bytes, the name its errors carry, and its length in bytes.
+pub(crate) struct OpenedData<'a> {
+    pub(crate) reader: Box<dyn BufRead + 'a>,
+    pub(crate) name: String,
+    pub(crate) length: u64,
+}
+
+impl<'a> DataFile<'a> {
+    /// Opens `file`, the data file the header `header_name` names.
+    pub(crate) fn open(self, file: &str, header_name: &str) -> Result<OpenedData<'a>, RawImageError> {
+        match self {
+            DataFile::Beside(dir) => {
+                let path = dir.join(file);
+                let name = path.display().to_string();
+                let io = |source| RawImageError::Io { name: name.clone(), source };
+                let data = File::open(&path).map_err(io)?;
+                let length = data.metadata().map_err(io)?.len();
+                Ok(OpenedData { reader: Box::new(BufReader::new(data)), name, length })
+            }
+            DataFile::Bytes(bytes) => Ok(OpenedData {
+                reader: Box::new(bytes),
+                name: format!("{header_name} (data file {file})"),
+                length: bytes.len() as u64,
+            }),
+            DataFile::Missing => Err(RawImageError::DetachedInMemory {
+                name: header_name.to_owned(),
+                data_file: file.to_owned(),
+            }),
+        }
+    }
 }
 
 /// Decodes exactly the voxels `payload` describes from `reader` (`name` labels its errors), then checks
