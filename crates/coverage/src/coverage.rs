@@ -158,7 +158,9 @@ impl<'s> Coverage<'s> {
 
     /// Coverage: seen area over total area, percent (0 to 100).
     pub fn percent(&self) -> f64 {
-        100.0 * self.seen_area_mm2 / self.surface.area_mm2()
+        // The seen area is summed in another order than the total, so when everything is seen rounding
+        // can put it an ulp above (the property tests of the pipeline found 100.00000000000001).
+        (100.0 * self.seen_area_mm2 / self.surface.area_mm2()).min(100.0)
     }
 
     /// Number of surface samples seen.
@@ -292,7 +294,8 @@ impl ArcBin {
 
     /// Seen share, percent; `None` for a bin without surface.
     pub fn percent(&self) -> Option<f64> {
-        (self.area_mm2 > 0.0).then(|| 100.0 * self.seen_area_mm2 / self.area_mm2)
+        // Capped at 100 for the rounding [`Coverage::percent`] explains.
+        (self.area_mm2 > 0.0).then(|| (100.0 * self.seen_area_mm2 / self.area_mm2).min(100.0))
     }
 }
 

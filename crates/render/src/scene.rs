@@ -3,14 +3,14 @@
 //! slots back to mesh triangle ids, and two traversals of it: one ray at a time by slab tests
 //! ([`Scene::first_hit`]), and a packet of camera rays at a time by frustum tests (used by `cast`).
 
-use std::time::Duration;
-
 use flyover_mesh::SurfaceMesh;
 use glam::DVec3;
 use obvhs::BvhBuildParams;
+use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::ploc::PlocBuilder;
 use obvhs::triangle::Triangle;
 
 use crate::kernel::{CULL_SLACK, EDGE_MARGIN, KernelTriangle, closer};
@@ -57,6 +57,24 @@ impl std::fmt::Debug for Scene<'_> {
     }
 }
 
+/// obvhs's `build_cwbvh_from_tris` with `medium_build` parameters, step by step, without its debug-build
+/// validation: that asserts the tree is shallower than obvhs's own 32-entry traversal stack, which the
+/// regular staircase surface of a straight, axis-aligned tube exceeds (`tests/degenerate.rs` in the
+/// pipeline), while our traversal keeps its stack in a `Vec` and takes any depth. No spatial splits:
+/// every triangle sits in exactly one leaf, so slot → id is a plain lookup.
+fn build_cwbvh(triangles: &[Triangle]) -> CwBvh {
+    let params = BvhBuildParams::medium_build();
+    let mut bvh2 = PlocBuilder::with_capacity(triangles.len()).build(
+        params.ploc_search_distance,
+        triangles,
+        (0..triangles.len() as u32).collect(),
+        params.sort_precision,
+        params.search_depth_threshold,
+    );
+    ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+    bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false)
+}
+
 impl<'m> Scene<'m> {
     /// Builds the BVH of `mesh`: obvhs's PLOC builder with reinsertion (`medium_build`), collapsed to an
     /// 8-wide compressed BVH with up to three triangles a leaf. Deterministic: the same mesh gives the same
@@ -76,8 +94,7 @@ impl<'m> Scene<'m> {
                 Triangle { v0: a.into(), v1: b.into(), v2: c.into() }
             })
             .collect();
-        // No spatial splits: every triangle sits in exactly one leaf, so slot → id is a plain lookup.
-        let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::medium_build(), &mut Duration::default());
+        let bvh = build_cwbvh(&triangles);
         let mesh_ids = bvh.primitive_indices.clone();
         let kernel = mesh_ids.iter().map(|&id| kernel_of(id as usize)).collect();
         Ok(Self { mesh, bvh, kernel, mesh_ids })
