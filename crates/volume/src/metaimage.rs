@@ -15,7 +15,7 @@
 //! here as it is by ITK's reader.
 //!
 //! Refused with a [`RawImageError`] naming the file: other dimensions, ASCII data, vector or array
-//! element types, `HeaderSize`, lists of data files; zero, negative or non-integer sizes; spacings that
+//! element types, `HeaderSize`, lists of data files, data files outside the header's folder (absolute or with `..`); zero, negative or non-integer sizes; spacings that
 //! are zero, NaN or infinite; matrices that are not a rotation or reflection; data shorter or longer
 //! than the header says; compressed data that do not decompress.
 
@@ -26,7 +26,9 @@ use std::path::Path;
 use glam::{DMat3, DVec3};
 
 use crate::element::ElementType;
-use crate::rawimage::{DataFile, Fields, Payload, RawImageError, read_header, read_payload};
+use crate::rawimage::{
+    DataFile, Fields, Payload, RawImageError, read_header, read_payload, stays_beside_header,
+};
 use crate::{Geometry, ReadLimits, Volume, Voxel};
 
 /// MetaIO's element type names (`MET_LONG` is 4 bytes there, as in MetaIO's own size table).
@@ -188,8 +190,12 @@ pub(crate) fn parse_header<'a>(
     };
     let data_file = match fields.require(&["ElementDataFile"])? {
         "LOCAL" | "Local" | "local" => None,
-        f if f.starts_with("LIST") || f.contains('%') || f.contains(' ') => {
-            return Err(fields.unsupported("ElementDataFile", f, "LOCAL or one file name"));
+        f if f.starts_with("LIST") || f.contains('%') || f.contains(' ') || !stays_beside_header(f) => {
+            return Err(fields.unsupported(
+                "ElementDataFile",
+                f,
+                "LOCAL or one file name, relative to the header, without ..",
+            ));
         }
         f => Some(f),
     };

@@ -11,7 +11,7 @@
 //! (`kinds`, `content`, `key:=value` pairs, comments) are ignored.
 //!
 //! Refused with a [`RawImageError`] naming the file: other dimensions, encodings (ascii, hex, bzip2),
-//! spaces (scanner-xyz, …), `byte skip`/`line skip`, lists of data files; zero, negative or non-integer
+//! spaces (scanner-xyz, …), `byte skip`/`line skip`, lists of data files, data files outside the header's folder (absolute or with `..`); zero, negative or non-integer
 //! sizes; spacings that are zero, NaN or infinite; directions that are not a rotation or reflection;
 //! data shorter or longer than the header says; gzip data that do not decompress.
 //!
@@ -30,7 +30,9 @@ use glam::{DMat3, DVec3};
 
 use crate::atomic::write_atomically;
 use crate::element::{ElementType, write_voxels};
-use crate::rawimage::{DataFile, Fields, Payload, RawImageError, parse_finite, read_header, read_payload};
+use crate::rawimage::{
+    DataFile, Fields, Payload, RawImageError, parse_finite, read_header, read_payload, stays_beside_header,
+};
 use crate::{GZIP_LEVEL, Geometry, ReadLimits, Volume, Voxel};
 
 /// The NRRD type names of each element type, the first being the one written.
@@ -182,8 +184,13 @@ pub(crate) fn parse_header<'a>(
         }
     }
     let data_file = fields.get(&["data file", "datafile"])?;
-    if let Some(file) = data_file.filter(|f| f.starts_with("LIST") || f.contains('%') || f.contains(' ')) {
-        return Err(fields.unsupported("data file", file, "one file name"));
+    let one_file = |f: &str| !f.starts_with("LIST") && !f.contains('%') && !f.contains(' ');
+    if let Some(file) = data_file.filter(|f| !one_file(f) || !stays_beside_header(f)) {
+        return Err(fields.unsupported(
+            "data file",
+            file,
+            "one file name, relative to the header, without ..",
+        ));
     }
     let geometry = geometry(&fields)?;
     let payload = Payload { dims, voxel_count, element, big_endian, compressed };

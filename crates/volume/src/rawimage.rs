@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, Read};
-use std::path::Path;
+use std::path::{Component, Path};
 
 use flate2::bufread::{MultiGzDecoder, ZlibDecoder};
 use glam::{DMat3, DVec3};
@@ -362,6 +362,13 @@ pub(crate) fn read_header(
         name: name.to_owned(),
         problem: "the header is not UTF-8 text",
     })
+}
+
+/// Whether a header's data file name stays in the header's folder or below it: relative, with no `..`.
+/// A header is untrusted, and an absolute or climbing name would let it read any file the user can
+/// (a device, a FIFO that never ends, someone else's data) into the voxels.
+pub(crate) fn stays_beside_header(file: &str) -> bool {
+    Path::new(file).components().all(|c| matches!(c, Component::Normal(_) | Component::CurDir))
 }
 
 /// Where the voxels of a header that names a separate data file come from.

@@ -266,6 +266,23 @@ fn hostile_raw_image_headers_are_typed_errors_for_every_format() {
 }
 
 #[test]
+fn raw_image_data_file_must_stay_beside_the_header() {
+    for format in &FORMATS {
+        for name in ["../t.raw", "/etc/t.raw", "sub/../../t.raw"] {
+            let header = (format.header)(&VALID, Some(name));
+            let result = (format.read_detached)(header.as_bytes(), &voxels());
+            assert!(
+                matches!(result, Err(RawImageError::Unsupported { .. })),
+                "{} {name}: {result:?}",
+                format.name
+            );
+        }
+        let header = (format.header)(&VALID, Some("./sub/t.raw"));
+        assert!((format.read_detached)(header.as_bytes(), &voxels()).is_ok(), "{}", format.name);
+    }
+}
+
+#[test]
 fn raw_image_valid_case_reads_the_voxels_and_geometry() {
     for format in &FORMATS {
         let bytes = [(format.header)(&VALID, None).into_bytes(), voxels()].concat();
