@@ -30,7 +30,7 @@ use dicom_pixeldata::{ConvertOptions, ModalityLutOption, PixelDecoder, Rescale};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use crate::{Geometry, GeometryError, ReadLimits, Volume, Voxel};
+use crate::{Geometry, GeometryError, ReadLimits, Volume, Voxel, dicom_lengths};
 
 /// How far two slices' orientation cosines or pixel spacings may differ and still be one grid.
 const SAME_GRID_TOLERANCE: f64 = 1e-4;
@@ -325,6 +325,24 @@ impl<'a> Files<'a> {
         }
     }
 
+    /// Refuses file `at` if an element claims more bytes than there are (see `dicom_lengths`), before
+    /// dicom-rs allocates what it claims.
+    fn check_lengths(&self, at: usize) -> Result<(), DicomError> {
+        let path = self.path(at);
+        let io = |source| DicomError::Io { path: path.to_owned(), source };
+        let checked = match self {
+            Files::Folder(paths) => {
+                let mut file = fs::File::open(&paths[at]).map_err(io)?;
+                let length = file.metadata().map_err(io)?.len();
+                dicom_lengths::check(&mut io::BufReader::new(&mut file), length)
+            }
+            Files::Memory(files) => {
+                dicom_lengths::check(&mut io::Cursor::new(files[at].1), files[at].1.len() as u64)
+            }
+        };
+        checked.map_err(io)?.map_err(|message| DicomError::Unreadable { file: path.to_owned(), message })
+    }
+
     /// Parses file `at` as a DICOM Part 10 file (preamble, `DICM`, meta group), up to `read_until` when
     /// given.
     fn object(
@@ -337,6 +355,7 @@ impl<'a> Files<'a> {
             Some(tag) => options.read_until(tag),
             None => options,
         };
+        self.check_lengths(at)?;
         options
             .from_reader(self.open(at)?)
             .map_err(|e| DicomError::Unreadable { file: self.path(at).to_owned(), message: e.to_string() })

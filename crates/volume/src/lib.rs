@@ -25,6 +25,7 @@
 
 mod atomic;
 mod dicom;
+mod dicom_lengths;
 mod element;
 mod geometry;
 mod label;

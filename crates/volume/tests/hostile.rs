@@ -437,3 +437,19 @@ fn dicom_truncated_files() {
     let v = read_series(&files).unwrap();
     assert_eq!((v.dims(), v.geometry().spacing().z), ([4, 3, 2], 5.0));
 }
+
+#[test]
+fn dicom_element_claiming_gigabytes_is_refused_before_parsing() {
+    // A private OB element of 4 bytes whose length field is rewritten to claim 4 GiB - 16.
+    let private = Element { tag: (0x0011, 0x0010), vr: *b"OB", value: vec![1, 2, 3, 4] };
+    let mut files = series(middle(|e| set(e, private.clone())));
+    let bytes = &mut files[1].1;
+    let header = [0x11, 0x00, 0x10, 0x00, b'O', b'B', 0, 0];
+    let at = bytes.windows(8).position(|w| w == header).unwrap() + 8;
+    bytes[at..at + 4].copy_from_slice(&0xffff_fff0u32.to_le_bytes());
+    let err = read_series(&files).unwrap_err();
+    assert!(
+        matches!(&err, DicomError::Unreadable { file, message } if file.ends_with("1.dcm") && message.contains("claims 4294967280 bytes")),
+        "{err}"
+    );
+}

@@ -1,0 +1,214 @@
+//! A bounds check of every data element length of a DICOM Part 10 file, run before dicom-rs parses it.
+//!
+//! dicom-rs (0.10) allocates and zero-fills a value's stated length before reading it, so a 1 KiB file
+//! whose header claims a 4 GiB element costs 4 GiB of memory (found by `cargo xtask fuzz`, target
+//! `dicom`). This walk reads only tags and lengths — the file meta group (explicit VR little endian), then
+//! the data set in its transfer syntax, into sequences and items — and refuses any length that runs past
+//! the end of the file (or of the item holding it). Deflated data sets cannot be bounded without
+//! inflating them and are refused.
+
+use std::io::{self, Read, Seek, SeekFrom};
+
+/// Undefined length: a sequence or item that ends at a delimiter, or encapsulated pixel data.
+const UNDEFINED: u32 = u32::MAX;
+const PIXEL_DATA: (u16, u16) = (0x7fe0, 0x0010);
+const ITEM_GROUP: u16 = 0xfffe;
+const ITEM: u16 = 0xe000;
+/// Value representations with a 4-byte length (after two reserved bytes) in explicit VR.
+const LONG_VRS: [&[u8; 2]; 11] =
+    [b"OB", b"OW", b"OF", b"OD", b"OL", b"OV", b"SQ", b"UT", b"UN", b"UC", b"UR"];
+/// Deeper nesting than any real object has; bounds the recursion a hostile file could ask for.
+const MAX_DEPTH: usize = 32;
+const IMPLICIT_VR_LITTLE_ENDIAN: &str = "1.2.840.10008.1.2";
+const EXPLICIT_VR_BIG_ENDIAN: &str = "1.2.840.10008.1.2.2";
+const DEFLATED_EXPLICIT_VR_LITTLE_ENDIAN: &str = "1.2.840.10008.1.2.1.99";
+
+/// Why a file's lengths cannot be trusted, for [`crate::DicomError::Unreadable`].
+pub(crate) type Problem = String;
+
+/// How the data set after the meta group is encoded.
+#[derive(Clone, Copy)]
+struct Syntax {
+    explicit: bool,
+    big_endian: bool,
+}
+
+/// Checks the file `reader` (of `length` bytes, positioned anywhere) from its start. A file that ends
+/// in the middle of a header passes: reading it then fails in dicom-rs, which says so.
+pub(crate) fn check(reader: &mut (impl Read + Seek), length: u64) -> io::Result<Result<(), Problem>> {
+    reader.seek(SeekFrom::Start(132))?;
+    let mut walk = Walk { reader, position: 132 };
+    let meta = Syntax { explicit: true, big_endian: false };
+    let mut transfer_syntax = String::new();
+    // The meta group: group 0002 elements, read until the first of another group.
+    loop {
+        let Some((group, element)) = walk.peek_tag()? else { return Ok(Ok(())) };
+        if group != 0x0002 {
+            break;
+        }
+        let Some(header) = walk.header(meta)? else { return Ok(Ok(())) };
+        if header.length == UNDEFINED || walk.position + u64::from(header.length) > length {
+            return Ok(Err(too_long((group, element), header.length, length - walk.position.min(length))));
+        }
+        if element == 0x0010 {
+            transfer_syntax = walk.text(header.length)?;
+        } else {
+            walk.skip(header.length)?;
+        }
+    }
+    let syntax = match transfer_syntax.trim_end_matches(['\0', ' ']) {
+        DEFLATED_EXPLICIT_VR_LITTLE_ENDIAN => {
+            return Ok(Err("a deflated data set (its lengths cannot be checked before inflating)".into()));
+        }
+        IMPLICIT_VR_LITTLE_ENDIAN => Syntax { explicit: false, big_endian: false },
+        EXPLICIT_VR_BIG_ENDIAN => Syntax { explicit: true, big_endian: true },
+        _ => Syntax { explicit: true, big_endian: false },
+    };
+    walk.data_set(syntax, length, 0)
+}
+
+fn too_long(tag: (u16, u16), length: u32, left: u64) -> Problem {
+    format!("element ({:04X},{:04X}) claims {length} bytes, but only {left} follow", tag.0, tag.1)
+}
+
+struct Header {
+    tag: (u16, u16),
+    length: u32,
+    /// Explicit VR `SQ`; in implicit VR, unknown (`false`).
+    sequence: bool,
+}
+
+struct Walk<'r, R> {
+    reader: &'r mut R,
+    position: u64,
+}
+
+impl<R: Read + Seek> Walk<'_, R> {
+    /// Reads `buf` whole, or says the file ended (`false`).
+    fn fill(&mut self, buf: &mut [u8]) -> io::Result<bool> {
+        match self.reader.read_exact(buf) {
+            Ok(()) => {
+                self.position += buf.len() as u64;
+                Ok(true)
+            }
+            Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => Ok(false),
+            Err(e) => Err(e),
+        }
+    }
+
+    fn peek_tag(&mut self) -> io::Result<Option<(u16, u16)>> {
+        let mut raw = [0u8; 4];
+        if !self.fill(&mut raw)? {
+            return Ok(None);
+        }
+        self.reader.seek(SeekFrom::Current(-4))?;
+        self.position -= 4;
+        Ok(Some((u16::from_le_bytes([raw[0], raw[1]]), u16::from_le_bytes([raw[2], raw[3]]))))
+    }
+
+    fn skip(&mut self, length: u32) -> io::Result<()> {
+        self.reader.seek(SeekFrom::Current(i64::from(length)))?;
+        self.position += u64::from(length);
+        Ok(())
+    }
+
+    fn text(&mut self, length: u32) -> io::Result<String> {
+        let mut raw = vec![0u8; length as usize];
+        self.fill(&mut raw)?;
+        Ok(String::from_utf8_lossy(&raw).into_owned())
+    }
+
+    /// Tag, then (explicit VR) VR and length, or (implicit VR, and items and delimiters always) length.
+    fn header(&mut self, syntax: Syntax) -> io::Result<Option<Header>> {
+        let mut raw = [0u8; 8];
+        if !self.fill(&mut raw)? {
+            return Ok(None);
+        }
+        let u16_at = |at: usize| {
+            let b = [raw[at], raw[at + 1]];
+            if syntax.big_endian { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) }
+        };
+        let tag = (u16_at(0), u16_at(2));
+        let u32_of =
+            |b: [u8; 4]| if syntax.big_endian { u32::from_be_bytes(b) } else { u32::from_le_bytes(b) };
+        if !syntax.explicit || tag.0 == ITEM_GROUP {
+            return Ok(Some(Header {
+                tag,
+                length: u32_of([raw[4], raw[5], raw[6], raw[7]]),
+                sequence: false,
+            }));
+        }
+        let vr = [raw[4], raw[5]];
+        if !LONG_VRS.contains(&&vr) {
+            return Ok(Some(Header { tag, length: u32::from(u16_at(6)), sequence: false }));
+        }
+        let mut long = [0u8; 4];
+        if !self.fill(&mut long)? {
+            return Ok(None);
+        }
+        Ok(Some(Header { tag, length: u32_of(long), sequence: &vr == b"SQ" }))
+    }
+
+    /// Elements up to `end` (or up to the delimiter that closes an undefined-length container).
+    fn data_set(&mut self, syntax: Syntax, end: u64, depth: usize) -> io::Result<Result<(), Problem>> {
+        if depth > MAX_DEPTH {
+            return Ok(Err(format!("sequences nested more than {MAX_DEPTH} deep")));
+        }
+        while self.position < end {
+            let Some(header) = self.header(syntax)? else { return Ok(Ok(())) };
+            if header.tag.0 == ITEM_GROUP && header.tag.1 != ITEM {
+                // An item or sequence delimiter: the container it closes ends here.
+                return Ok(Ok(()));
+            }
+            if header.length == UNDEFINED {
+                let inner = if header.tag == PIXEL_DATA {
+                    self.fragments(syntax, end)?
+                } else {
+                    // A sequence (or an item) of undefined length: walk its items to the delimiter.
+                    self.data_set(syntax, end, depth + 1)?
+                };
+                if inner.is_err() {
+                    return Ok(inner);
+                }
+                continue;
+            }
+            let value_end = self.position + u64::from(header.length);
+            if value_end > end {
+                return Ok(Err(too_long(header.tag, header.length, end - self.position.min(end))));
+            }
+            // Items and sequences hold elements whose lengths must fit inside them; implicit VR does
+            // not say which elements are sequences, so any value that starts with an item is walked.
+            let nested = header.tag.0 == ITEM_GROUP || header.sequence || self.starts_with_item(syntax)?;
+            if nested {
+                let inner = self.data_set(syntax, value_end, depth + 1)?;
+                if inner.is_err() {
+                    return Ok(inner);
+                }
+            }
+            self.reader.seek(SeekFrom::Start(value_end))?;
+            self.position = value_end;
+        }
+        Ok(Ok(()))
+    }
+
+    fn starts_with_item(&mut self, syntax: Syntax) -> io::Result<bool> {
+        let Some(tag) = self.peek_tag()? else { return Ok(false) };
+        let tag = if syntax.big_endian { (tag.0.swap_bytes(), tag.1.swap_bytes()) } else { tag };
+        Ok(tag == (ITEM_GROUP, ITEM))
+    }
+
+    /// Encapsulated pixel data: items of raw fragment bytes up to the sequence delimiter.
+    fn fragments(&mut self, syntax: Syntax, end: u64) -> io::Result<Result<(), Problem>> {
+        while self.position < end {
+            let Some(header) = self.header(Syntax { explicit: false, ..syntax })? else { return Ok(Ok(())) };
+            if header.tag != (ITEM_GROUP, ITEM) {
+                return Ok(Ok(()));
+            }
+            if header.length == UNDEFINED || self.position + u64::from(header.length) > end {
+                return Ok(Err(too_long(header.tag, header.length, end - self.position.min(end))));
+            }
+            self.skip(header.length)?;
+        }
+        Ok(Ok(()))
+    }
+}
