@@ -1,5 +1,10 @@
 //! DICOM series reading: a folder of single-frame CT images (any transfer syntax dicom-rs decodes,
-//! JPEG 2000 lossless included) becomes one [`Volume`] in HU, LPS, mm.
+//! JPEG 2000 lossless included, but not a deflated data set) becomes one [`Volume`] in HU, LPS, mm. The
+//! same series handed in as bytes reads through the same code ([`read_dicom_series_from`]).
+//!
+//! # Hostile files
+//! Before dicom-rs parses a file, its element lengths are checked against the bytes there are
+//! (`dicom_lengths`), since dicom-rs allocates what a length claims before reading it.
 //!
 //! # How the volume is assembled
 //! - Every regular file in the folder (not its subfolders) that carries the `DICM` marker is read up to
