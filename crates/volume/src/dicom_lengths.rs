@@ -14,9 +14,13 @@ const UNDEFINED: u32 = u32::MAX;
 const PIXEL_DATA: (u16, u16) = (0x7fe0, 0x0010);
 const ITEM_GROUP: u16 = 0xfffe;
 const ITEM: u16 = 0xe000;
-/// Value representations with a 4-byte length (after two reserved bytes) in explicit VR.
-const LONG_VRS: [&[u8; 2]; 11] =
-    [b"OB", b"OW", b"OF", b"OD", b"OL", b"OV", b"SQ", b"UT", b"UN", b"UC", b"UR"];
+/// Value representations with a 2-byte length in explicit VR (PS3.5 7.1.2); every other, an unknown or
+/// invalid one included, has two reserved bytes and a 4-byte length — as dicom-rs reads it, which takes
+/// an unknown VR for UN (the fuzzer found a 12-byte value so read as a 1.5 GB length).
+const SHORT_VRS: [&[u8; 2]; 21] = [
+    b"AE", b"AS", b"AT", b"CS", b"DA", b"DS", b"DT", b"FL", b"FD", b"IS", b"LO", b"LT", b"PN", b"SH", b"SL",
+    b"SS", b"ST", b"TM", b"UI", b"UL", b"US",
+];
 /// Deeper nesting than any real object has; bounds the recursion a hostile file could ask for.
 const MAX_DEPTH: usize = 32;
 const IMPLICIT_VR_LITTLE_ENDIAN: &str = "1.2.840.10008.1.2";
@@ -139,7 +143,7 @@ impl<R: Read + Seek> Walk<'_, R> {
             }));
         }
         let vr = [raw[4], raw[5]];
-        if !LONG_VRS.contains(&&vr) {
+        if SHORT_VRS.contains(&&vr) {
             return Ok(Some(Header { tag, length: u32::from(u16_at(6)), sequence: false }));
         }
         let mut long = [0u8; 4];
