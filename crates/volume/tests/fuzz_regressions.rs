@@ -14,8 +14,9 @@ fn cases(target: &str) -> Vec<PathBuf> {
     cases
 }
 
-/// `oom-element-length`: a slice whose element claims about 1.3 GB in a 604-byte file; dicom-rs
-/// allocated and zeroed the claimed length before reading it (libFuzzer: out-of-memory).
+/// Both made dicom-rs allocate and zero-fill what an element's length claims (libFuzzer: out-of-memory):
+/// `oom-element-length`, an element claiming about 1.3 GB in a 604-byte file; `oom-unknown-vr-as-un`, an
+/// invalid VR that dicom-rs reads as UN, so the next four value bytes became a 1.5 GB length.
 #[test]
 fn dicom_crashes_are_typed_errors() {
     for case in cases("dicom") {
