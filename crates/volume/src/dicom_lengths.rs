@@ -21,6 +21,25 @@ const SHORT_VRS: [&[u8; 2]; 21] = [
     b"AE", b"AS", b"AT", b"CS", b"DA", b"DS", b"DT", b"FL", b"FD", b"IS", b"LO", b"LT", b"PN", b"SH", b"SL",
     b"SS", b"ST", b"TM", b"UI", b"UL", b"US",
 ];
+/// The value sizes of the explicit VRs of fixed-size numbers. dicom-rs reads `length / size` values and
+/// leaves the rest unread, so a length that is not a multiple shifts everything after it: the next
+/// "element" starts inside this value, with whatever length those bytes make (found by the fuzzer).
+const VALUE_SIZES: [(&[u8; 2], u32); 14] = [
+    (b"SS", 2),
+    (b"US", 2),
+    (b"OW", 2),
+    (b"AT", 4),
+    (b"FL", 4),
+    (b"SL", 4),
+    (b"UL", 4),
+    (b"OF", 4),
+    (b"OL", 4),
+    (b"FD", 8),
+    (b"OD", 8),
+    (b"SV", 8),
+    (b"UV", 8),
+    (b"OV", 8),
+];
 /// Deeper nesting than any real object has; bounds the recursion a hostile file could ask for.
 const MAX_DEPTH: usize = 32;
 const IMPLICIT_VR_LITTLE_ENDIAN: &str = "1.2.840.10008.1.2";
@@ -78,6 +97,10 @@ fn too_long(tag: (u16, u16), length: u32, left: u64) -> Problem {
 struct Header {
     tag: (u16, u16),
     length: u32,
+    /// The size of one value of a fixed-size VR (explicit VR); 2 otherwise, as every DICOM value has an
+    /// even length. (Implicit VR takes the VR from the dictionary, which this walk does not consult: there
+    /// a 4- or 8-byte VR with a length of 2 mod 4 still passes.)
+    value_size: u32,
     /// Explicit VR `SQ`; in implicit VR, unknown (`false`).
     sequence: bool,
 }
@@ -140,17 +163,19 @@ impl<R: Read + Seek> Walk<'_, R> {
                 tag,
                 length: u32_of([raw[4], raw[5], raw[6], raw[7]]),
                 sequence: false,
+                value_size: 2,
             }));
         }
         let vr = [raw[4], raw[5]];
+        let value_size = VALUE_SIZES.iter().find(|(v, _)| **v == vr).map_or(2, |(_, size)| *size);
         if SHORT_VRS.contains(&&vr) {
-            return Ok(Some(Header { tag, length: u32::from(u16_at(6)), sequence: false }));
+            return Ok(Some(Header { tag, length: u32::from(u16_at(6)), sequence: false, value_size }));
         }
         let mut long = [0u8; 4];
         if !self.fill(&mut long)? {
             return Ok(None);
         }
-        Ok(Some(Header { tag, length: u32_of(long), sequence: &vr == b"SQ" }))
+        Ok(Some(Header { tag, length: u32_of(long), sequence: &vr == b"SQ", value_size }))
     }
 
     /// Elements up to `end` (or up to the delimiter that closes an undefined-length container).
@@ -175,6 +200,13 @@ impl<R: Read + Seek> Walk<'_, R> {
                     return Ok(inner);
                 }
                 continue;
+            }
+            if header.length % header.value_size != 0 {
+                let (g, e) = header.tag;
+                return Ok(Err(format!(
+                    "element ({g:04X},{e:04X}) has {} bytes, not a whole number of {}-byte values",
+                    header.length, header.value_size
+                )));
             }
             let value_end = self.position + u64::from(header.length);
             if value_end > end {

@@ -16,13 +16,15 @@ fn cases(target: &str) -> Vec<PathBuf> {
 
 /// Both made dicom-rs allocate and zero-fill what an element's length claims (libFuzzer: out-of-memory):
 /// `oom-element-length`, an element claiming about 1.3 GB in a 604-byte file; `oom-unknown-vr-as-un`, an
-/// invalid VR that dicom-rs reads as UN, so the next four value bytes became a 1.5 GB length.
+/// invalid VR that dicom-rs reads as UN, so the next four value bytes became a 1.5 GB length;
+/// `oom-fl-length-not-multiple-of-4`, a 26-byte FL value of which dicom-rs reads 24 bytes, so the next
+/// element started two bytes early with a 775 MB length. Each is now refused by the length check.
 #[test]
 fn dicom_crashes_are_typed_errors() {
     for case in cases("dicom") {
         let result: Result<Volume<i16>, DicomError> = read_dicom_series(&case);
         assert!(
-            matches!(&result, Err(DicomError::Unreadable { message, .. }) if message.contains("claims")),
+            matches!(&result, Err(DicomError::Unreadable { message, .. }) if message.starts_with("element (")),
             "{}: {result:?}",
             case.display()
         );
