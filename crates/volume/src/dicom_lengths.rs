@@ -63,17 +63,21 @@ pub(crate) fn check(reader: &mut (impl Read + Seek), length: u64) -> io::Result<
     let mut walk = Walk { reader, position: 132 };
     let meta = Syntax { explicit: true, big_endian: false };
     let mut transfer_syntax = String::new();
-    // The meta group: group 0002 elements, read until the first of another group.
-    loop {
-        let Some((group, element)) = walk.peek_tag()? else { return Ok(Ok(())) };
-        if group != 0x0002 {
-            break;
-        }
+    // The meta group as dicom-rs reads it: (0002,0000) with its 4-byte group length first, then elements
+    // (whatever their group) until that many bytes are read; the data set starts after the last one.
+    let Some(first) = walk.header(meta)? else { return Ok(Ok(())) };
+    let mut group_length = [0u8; 4];
+    if first.tag != (0x0002, 0x0000) || first.length != 4 || !walk.fill(&mut group_length)? {
+        // dicom-rs refuses such a meta group before reading any value.
+        return Ok(Ok(()));
+    }
+    let meta_end = walk.position.saturating_add(u64::from(u32::from_le_bytes(group_length)));
+    while walk.position < meta_end {
         let Some(header) = walk.header(meta)? else { return Ok(Ok(())) };
         if header.length == UNDEFINED || walk.position + u64::from(header.length) > length {
-            return Ok(Err(too_long((group, element), header.length, length - walk.position.min(length))));
+            return Ok(Err(too_long(header.tag, header.length, length - walk.position.min(length))));
         }
-        if element == 0x0010 {
+        if header.tag == (0x0002, 0x0010) {
             transfer_syntax = walk.text(header.length)?;
         } else {
             walk.skip(header.length)?;

@@ -18,7 +18,9 @@ fn cases(target: &str) -> Vec<PathBuf> {
 /// `oom-element-length`, an element claiming about 1.3 GB in a 604-byte file; `oom-unknown-vr-as-un`, an
 /// invalid VR that dicom-rs reads as UN, so the next four value bytes became a 1.5 GB length;
 /// `oom-fl-length-not-multiple-of-4`, a 26-byte FL value of which dicom-rs reads 24 bytes, so the next
-/// element started two bytes early with a 775 MB length. Each is now refused by the length check.
+/// element started two bytes early with a 775 MB length; `oom-meta-group-length`, a meta group whose
+/// group length ends it before a stray non-0002 element (dicom-rs reads by the length, the check read by
+/// group and so walked a different data set). Each is now refused by the length check.
 #[test]
 fn dicom_crashes_are_typed_errors() {
     for case in cases("dicom") {
