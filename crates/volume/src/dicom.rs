@@ -46,6 +46,9 @@ const SAME_POSITION_MM: f64 = 1e-3;
 /// How far (mm) a slice position may lie off the line through the first along the normal.
 const OFF_AXIS_TOLERANCE_MM: f64 = 0.02;
 
+/// The most bits a stored pixel value may have: CT stores 12 to 16.
+const MAX_BITS_STORED: u32 = 16;
+
 /// What to read from a folder.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct DicomOptions {
@@ -432,6 +435,15 @@ fn read_slice(files: &Files<'_>, at: usize) -> Result<Option<Slice>, DicomError>
         return Err(DicomError::Unsupported {
             file: path.to_owned(),
             what: format!("{samples} samples per pixel (colour)"),
+        });
+    }
+    // dicom-pixeldata rescales through a table of 2^BitsStored entries, and asserts (panics) outside
+    // 1..=32: more than 16 bits would cost gigabytes, and CT stores 12 to 16 (found by the fuzzer).
+    let bits_stored = a.count(tags::BITS_STORED, "BitsStored")?;
+    if bits_stored > MAX_BITS_STORED {
+        return Err(DicomError::Unsupported {
+            file: path.to_owned(),
+            what: format!("BitsStored {bits_stored} (at most {MAX_BITS_STORED})"),
         });
     }
     let [row_spacing, col_spacing] = a.numbers::<2>(tags::PIXEL_SPACING, "PixelSpacing")?;

@@ -23,7 +23,7 @@ fn cases(target: &str) -> Vec<PathBuf> {
 /// group and so walked a different data set). Each is now refused by the length check.
 #[test]
 fn dicom_crashes_are_typed_errors() {
-    for case in cases("dicom") {
+    for case in cases("dicom").into_iter().filter(|c| !c.ends_with("panic-bits-stored")) {
         let result: Result<Volume<i16>, DicomError> = read_dicom_series(&case);
         assert!(
             matches!(&result, Err(DicomError::Unreadable { message, .. }) if message.starts_with("element (")),
@@ -31,4 +31,16 @@ fn dicom_crashes_are_typed_errors() {
             case.display()
         );
     }
+}
+
+/// `panic-bits-stored`: BitsStored 60432; dicom-pixeldata asserts 1 ≤ BitsStored ≤ 32 for the table it
+/// rescales through (a panic, and 2³² entries would be 32 GiB). Now refused before decoding.
+#[test]
+fn dicom_bits_stored_beyond_16_is_unsupported() {
+    let case = cases("dicom").into_iter().find(|c| c.ends_with("panic-bits-stored")).unwrap();
+    let result: Result<Volume<i16>, DicomError> = read_dicom_series(&case);
+    assert!(
+        matches!(&result, Err(DicomError::Unsupported { what, .. }) if what.starts_with("BitsStored")),
+        "{result:?}"
+    );
 }
