@@ -1,5 +1,10 @@
 //! DICOM series reading: a folder of single-frame CT images (any transfer syntax dicom-rs decodes,
-//! JPEG 2000 lossless included) becomes one [`Volume`] in HU, LPS, mm.
+//! JPEG 2000 lossless included, but not a deflated data set) becomes one [`Volume`] in HU, LPS, mm. The
+//! same series handed in as bytes reads through the same code ([`read_dicom_series_from`]).
+//!
+//! # Hostile files
+//! Before dicom-rs parses a file, its element lengths are checked against the bytes there are
+//! (`dicom_lengths`), since dicom-rs allocates what a length claims before reading it.
 //!
 //! # How the volume is assembled
 //! - Every regular file in the folder (not its subfolders) that carries the `DICM` marker is read up to
@@ -24,12 +29,13 @@ use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 
 use dicom_dictionary_std::{tags, uids};
+use dicom_object::file::ReadPreamble;
 use dicom_object::{DefaultDicomObject, OpenFileOptions};
 use dicom_pixeldata::{ConvertOptions, ModalityLutOption, PixelDecoder, Rescale};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use crate::{Geometry, GeometryError, ReadLimits, Volume, Voxel};
+use crate::{Geometry, GeometryError, ReadLimits, Volume, Voxel, dicom_lengths};
 
 /// How far two slices' orientation cosines or pixel spacings may differ and still be one grid.
 const SAME_GRID_TOLERANCE: f64 = 1e-4;
@@ -39,6 +45,9 @@ const STEP_TOLERANCE: f64 = 0.01;
 const SAME_POSITION_MM: f64 = 1e-3;
 /// How far (mm) a slice position may lie off the line through the first along the normal.
 const OFF_AXIS_TOLERANCE_MM: f64 = 0.02;
+
+/// The most bits a stored pixel value may have: CT stores 12 to 16.
+const MAX_BITS_STORED: u32 = 16;
 
 /// What to read from a folder.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -222,7 +231,27 @@ pub fn read_dicom_series<T: Voxel>(dir: &Path) -> Result<Volume<T>, DicomError> 
 
 /// Reads a series from `dir` as `options` say.
 pub fn read_dicom_series_with<T: Voxel>(dir: &Path, options: &DicomOptions) -> Result<Volume<T>, DicomError> {
-    let (slices, skipped) = scan_folder(dir)?;
+    read_series(dir, &Files::folder(dir)?, options)
+}
+
+/// Reads a series handed in as files in memory, each a `(path, bytes)` pair, as
+/// [`read_dicom_series_with`] reads a folder holding them: `dir` and the paths only label errors (and the
+/// paths order the files as a folder listing would). Fuzz-friendly: any bytes give a volume or a
+/// [`DicomError`], never a panic, and the voxel buffer stays within `options.limits`.
+pub fn read_dicom_series_from<T: Voxel>(
+    dir: &Path,
+    files: &[(&Path, &[u8])],
+    options: &DicomOptions,
+) -> Result<Volume<T>, DicomError> {
+    read_series(dir, &Files::memory(files), options)
+}
+
+fn read_series<T: Voxel>(
+    dir: &Path,
+    files: &Files<'_>,
+    options: &DicomOptions,
+) -> Result<Volume<T>, DicomError> {
+    let (slices, skipped) = scan(files)?;
     if slices.is_empty() {
         return Err(DicomError::NoImages { dir: dir.to_owned(), skipped });
     }
@@ -244,14 +273,108 @@ pub fn read_dicom_series_with<T: Voxel>(dir: &Path, options: &DicomOptions) -> R
     let mut data = vec![T::from_f64(0.0); rows * cols * series.len()];
     // Slices decode independently; each writes its own chunk, so the result is the same for any thread
     // count.
-    data.par_chunks_mut(rows * cols).zip(&series).try_for_each(|(out, slice)| decode_slice(slice, out))?;
+    data.par_chunks_mut(rows * cols)
+        .zip(&series)
+        .try_for_each(|(out, slice)| decode_slice(files, slice, out))?;
     Ok(Volume::from_vec([cols, rows, series.len()], data, geometry)
         .expect("one chunk of rows × cols per slice"))
+}
+
+/// The files of a series, in path order: on disk, or in memory.
+enum Files<'a> {
+    Folder(Vec<PathBuf>),
+    Memory(Vec<(&'a Path, &'a [u8])>),
+}
+
+impl<'a> Files<'a> {
+    /// The regular files of `dir` (not its subfolders).
+    fn folder(dir: &Path) -> Result<Self, DicomError> {
+        let io = |source| DicomError::Io { path: dir.to_owned(), source };
+        let mut paths = Vec::new();
+        for entry in fs::read_dir(dir).map_err(io)? {
+            let entry = entry.map_err(io)?;
+            if entry.file_type().map_err(io)?.is_file() {
+                paths.push(entry.path());
+            }
+        }
+        paths.sort();
+        Ok(Files::Folder(paths))
+    }
+
+    fn memory(files: &[(&'a Path, &'a [u8])]) -> Self {
+        let mut files = files.to_vec();
+        files.sort_by_key(|(path, _)| *path);
+        Files::Memory(files)
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Files::Folder(paths) => paths.len(),
+            Files::Memory(files) => files.len(),
+        }
+    }
+
+    fn path(&self, at: usize) -> &Path {
+        match self {
+            Files::Folder(paths) => &paths[at],
+            Files::Memory(files) => files[at].0,
+        }
+    }
+
+    /// The bytes of file `at`, from its start.
+    fn open(&self, at: usize) -> Result<Box<dyn Read + '_>, DicomError> {
+        match self {
+            Files::Folder(paths) => {
+                let file = fs::File::open(&paths[at])
+                    .map_err(|source| DicomError::Io { path: paths[at].clone(), source })?;
+                Ok(Box::new(io::BufReader::new(file)))
+            }
+            Files::Memory(files) => Ok(Box::new(files[at].1)),
+        }
+    }
+
+    /// Refuses file `at` if an element claims more bytes than there are (see `dicom_lengths`), before
+    /// dicom-rs allocates what it claims.
+    fn check_lengths(&self, at: usize) -> Result<(), DicomError> {
+        let path = self.path(at);
+        let io = |source| DicomError::Io { path: path.to_owned(), source };
+        let checked = match self {
+            Files::Folder(paths) => {
+                let mut file = fs::File::open(&paths[at]).map_err(io)?;
+                let length = file.metadata().map_err(io)?.len();
+                dicom_lengths::check(&mut io::BufReader::new(&mut file), length)
+            }
+            Files::Memory(files) => {
+                dicom_lengths::check(&mut io::Cursor::new(files[at].1), files[at].1.len() as u64)
+            }
+        };
+        checked.map_err(io)?.map_err(|message| DicomError::Unreadable { file: path.to_owned(), message })
+    }
+
+    /// Parses file `at` as a DICOM Part 10 file (preamble, `DICM`, meta group), up to `read_until` when
+    /// given.
+    fn object(
+        &self,
+        at: usize,
+        read_until: Option<dicom_object::Tag>,
+    ) -> Result<DefaultDicomObject, DicomError> {
+        let options = OpenFileOptions::new().read_preamble(ReadPreamble::Always);
+        let options = match read_until {
+            Some(tag) => options.read_until(tag),
+            None => options,
+        };
+        self.check_lengths(at)?;
+        options
+            .from_reader(self.open(at)?)
+            .map_err(|e| DicomError::Unreadable { file: self.path(at).to_owned(), message: e.to_string() })
+    }
 }
 
 /// The attributes of one image that place it in the volume.
 #[derive(Clone, Debug)]
 struct Slice {
+    /// Which of the series' files.
+    file: usize,
     path: PathBuf,
     series: String,
     modality: String,
@@ -266,21 +389,12 @@ struct Slice {
     rescale: Rescale,
 }
 
-/// Every image's attributes (files in name order), and how many files were skipped.
-fn scan_folder(dir: &Path) -> Result<(Vec<Slice>, usize), DicomError> {
-    let io = |source| DicomError::Io { path: dir.to_owned(), source };
-    let mut paths = Vec::new();
-    for entry in fs::read_dir(dir).map_err(io)? {
-        let entry = entry.map_err(io)?;
-        if entry.file_type().map_err(io)?.is_file() {
-            paths.push(entry.path());
-        }
-    }
-    paths.sort();
+/// Every image's attributes (files in path order), and how many files were skipped.
+fn scan(files: &Files<'_>) -> Result<(Vec<Slice>, usize), DicomError> {
     let mut slices = Vec::new();
     let mut skipped = 0;
-    for path in paths {
-        match read_slice(&path)? {
+    for at in 0..files.len() {
+        match read_slice(files, at)? {
             Some(slice) => slices.push(slice),
             None => skipped += 1,
         }
@@ -289,24 +403,22 @@ fn scan_folder(dir: &Path) -> Result<(Vec<Slice>, usize), DicomError> {
 }
 
 /// Whether the file has the DICOM Part 10 marker after its 128-byte preamble.
-fn has_dicom_marker(path: &Path) -> Result<bool, DicomError> {
+fn has_dicom_marker(files: &Files<'_>, at: usize) -> Result<bool, DicomError> {
     let mut head = [0u8; 132];
-    let mut file = fs::File::open(path).map_err(|source| DicomError::Io { path: path.to_owned(), source })?;
-    match file.read_exact(&mut head) {
+    match files.open(at)?.read_exact(&mut head) {
         Ok(()) => Ok(&head[128..] == b"DICM"),
         Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => Ok(false),
-        Err(source) => Err(DicomError::Io { path: path.to_owned(), source }),
+        Err(source) => Err(DicomError::Io { path: files.path(at).to_owned(), source }),
     }
 }
 
-/// The slice attributes of a DICOM image file; `None` for a file that is not one.
-fn read_slice(path: &Path) -> Result<Option<Slice>, DicomError> {
-    if !has_dicom_marker(path)? {
+/// The slice attributes of DICOM image file `at`; `None` for a file that is not one.
+fn read_slice(files: &Files<'_>, at: usize) -> Result<Option<Slice>, DicomError> {
+    if !has_dicom_marker(files, at)? {
         return Ok(None);
     }
-    let unreadable =
-        |e: dicom_object::ReadError| DicomError::Unreadable { file: path.to_owned(), message: e.to_string() };
-    let obj = OpenFileOptions::new().read_until(tags::PIXEL_DATA).open_file(path).map_err(unreadable)?;
+    let path = files.path(at);
+    let obj = files.object(at, Some(tags::PIXEL_DATA))?;
     if uid(obj.meta().media_storage_sop_class_uid()) == uids::MEDIA_STORAGE_DIRECTORY_STORAGE
         || element(&obj, tags::ROWS).is_none()
     {
@@ -325,6 +437,15 @@ fn read_slice(path: &Path) -> Result<Option<Slice>, DicomError> {
             what: format!("{samples} samples per pixel (colour)"),
         });
     }
+    // dicom-pixeldata rescales through a table of 2^BitsStored entries, and asserts (panics) outside
+    // 1..=32: more than 16 bits would cost gigabytes, and CT stores 12 to 16 (found by the fuzzer).
+    let bits_stored = a.count(tags::BITS_STORED, "BitsStored")?;
+    if bits_stored > MAX_BITS_STORED {
+        return Err(DicomError::Unsupported {
+            file: path.to_owned(),
+            what: format!("BitsStored {bits_stored} (at most {MAX_BITS_STORED})"),
+        });
+    }
     let [row_spacing, col_spacing] = a.numbers::<2>(tags::PIXEL_SPACING, "PixelSpacing")?;
     let orientation = a.numbers::<6>(tags::IMAGE_ORIENTATION_PATIENT, "ImageOrientationPatient")?;
     let position = DVec3::from(a.numbers::<3>(tags::IMAGE_POSITION_PATIENT, "ImagePositionPatient")?);
@@ -334,6 +455,7 @@ fn read_slice(path: &Path) -> Result<Option<Slice>, DicomError> {
     }
     let intercept = a.optional_number(tags::RESCALE_INTERCEPT, "RescaleIntercept")?.unwrap_or(0.0);
     Ok(Some(Slice {
+        file: at,
         path: path.to_owned(),
         series: a.text(tags::SERIES_INSTANCE_UID).map(|s| uid(&s).to_owned()).unwrap_or_default(),
         modality: a.text(tags::MODALITY).unwrap_or_default(),
@@ -452,6 +574,14 @@ fn arrange(dir: &Path, mut slices: Vec<Slice>) -> Result<(Vec<Slice>, Geometry),
     let row = DVec3::new(o[0], o[1], o[2]);
     let col = DVec3::new(o[3], o[4], o[5]);
     let normal = row.cross(col);
+    let [row_spacing, col_spacing] = slices[0].pixel_spacing;
+    let placement = |origin, step| {
+        Geometry::new(origin, DVec3::new(col_spacing, row_spacing, step), DMat3::from_cols(row, col, normal))
+            .map_err(|source| DicomError::Geometry { dir: dir.to_owned(), source })
+    };
+    // Positions are measured along the normal, which only means something for orthonormal cosines: check
+    // them (and the pixel spacing) now, with a stand-in step, before blaming the positions.
+    placement(slices[0].position, 1.0)?;
     let along = |s: &Slice| s.position.dot(normal);
     slices.sort_by(|a, b| along(a).total_cmp(&along(b)));
     let positions: Vec<f64> = slices.iter().map(along).collect();
@@ -464,10 +594,7 @@ fn arrange(dir: &Path, mut slices: Vec<Slice>) -> Result<(Vec<Slice>, Geometry),
             return Err(DicomError::OffAxis { file: s.path.clone(), offset_mm: off_axis });
         }
     }
-    let [row_spacing, col_spacing] = slices[0].pixel_spacing;
-    let geometry =
-        Geometry::new(origin, DVec3::new(col_spacing, row_spacing, step), DMat3::from_cols(row, col, normal))
-            .map_err(|source| DicomError::Geometry { dir: dir.to_owned(), source })?;
+    let geometry = placement(origin, step)?;
     Ok((slices, geometry))
 }
 
@@ -524,10 +651,9 @@ fn check_steps(slices: &[Slice], along: &[f64]) -> Result<f64, DicomError> {
 }
 
 /// Decodes one slice's pixels into `out` (rows × columns voxels), rescaled.
-fn decode_slice<T: Voxel>(slice: &Slice, out: &mut [T]) -> Result<(), DicomError> {
+fn decode_slice<T: Voxel>(files: &Files<'_>, slice: &Slice, out: &mut [T]) -> Result<(), DicomError> {
     let file = || slice.path.clone();
-    let obj = dicom_object::open_file(&slice.path)
-        .map_err(|e| DicomError::Unreadable { file: file(), message: e.to_string() })?;
+    let obj = files.object(slice.file, None)?;
     let decoded = obj
         .decode_pixel_data()
         .map_err(|e| DicomError::Unreadable { file: file(), message: format!("pixel data: {e}") })?;
@@ -555,6 +681,7 @@ mod tests {
     /// An axial slice of series `series` at height `z`, 2 × 3 pixels of 0.5 × 0.75 mm.
     fn slice(series: &str, z: f64) -> Slice {
         Slice {
+            file: 0,
             path: PathBuf::from(format!("{series}-{z}.dcm")),
             series: series.to_owned(),
             modality: "CT".to_owned(),
