@@ -9,11 +9,17 @@
 
 use std::io::{self, Read, Seek, SeekFrom};
 
+use dicom_core::Tag;
+use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
+use dicom_dictionary_std::StandardDataDictionary;
+
 /// Undefined length: a sequence or item that ends at a delimiter, or encapsulated pixel data.
 const UNDEFINED: u32 = u32::MAX;
 const PIXEL_DATA: (u16, u16) = (0x7fe0, 0x0010);
 const ITEM_GROUP: u16 = 0xfffe;
 const ITEM: u16 = 0xe000;
+const ITEM_DELIMITER: u16 = 0xe00d;
+const SEQUENCE_DELIMITER: u16 = 0xe0dd;
 /// Value representations with a 2-byte length in explicit VR (PS3.5 7.1.2); every other, an unknown or
 /// invalid one included, has two reserved bytes and a 4-byte length — as dicom-rs reads it, which takes
 /// an unknown VR for UN (the fuzzer found a 12-byte value so read as a 1.5 GB length).
@@ -45,6 +51,20 @@ const MAX_DEPTH: usize = 32;
 const IMPLICIT_VR_LITTLE_ENDIAN: &str = "1.2.840.10008.1.2";
 const EXPLICIT_VR_BIG_ENDIAN: &str = "1.2.840.10008.1.2.2";
 const DEFLATED_EXPLICIT_VR_LITTLE_ENDIAN: &str = "1.2.840.10008.1.2.1.99";
+
+/// The size of one value of the fixed-size VR `vr`; 2 for every other (and an unknown) one, as every
+/// DICOM value has an even length.
+fn value_size(vr: Option<[u8; 2]>) -> u32 {
+    vr.and_then(|vr| VALUE_SIZES.iter().find(|(v, _)| **v == vr)).map_or(2, |(_, size)| *size)
+}
+
+/// The value representation the standard dictionary gives `tag`, when it gives exactly one.
+fn dictionary_vr((group, element): (u16, u16)) -> Option<[u8; 2]> {
+    match StandardDataDictionary.by_tag(Tag(group, element))?.vr() {
+        VirtualVr::Exact(vr) => Some(vr.to_bytes()),
+        _ => None,
+    }
+}
 
 /// Why a file's lengths cannot be trusted, for [`crate::DicomError::Unreadable`].
 pub(crate) type Problem = String;
@@ -101,9 +121,8 @@ fn too_long(tag: (u16, u16), length: u32, left: u64) -> Problem {
 struct Header {
     tag: (u16, u16),
     length: u32,
-    /// The size of one value of a fixed-size VR (explicit VR); 2 otherwise, as every DICOM value has an
-    /// even length. (Implicit VR takes the VR from the dictionary, which this walk does not consult: there
-    /// a 4- or 8-byte VR with a length of 2 mod 4 still passes.)
+    /// The size of one value of a fixed-size VR (read in explicit VR, looked up in the standard
+    /// dictionary in implicit VR); 2 otherwise, as every DICOM value has an even length.
     value_size: u32,
     /// Explicit VR `SQ`; in implicit VR, unknown (`false`).
     sequence: bool,
@@ -163,15 +182,19 @@ impl<R: Read + Seek> Walk<'_, R> {
         let u32_of =
             |b: [u8; 4]| if syntax.big_endian { u32::from_be_bytes(b) } else { u32::from_le_bytes(b) };
         if !syntax.explicit || tag.0 == ITEM_GROUP {
+            // Implicit VR: dicom-rs reads the value as the dictionary's VR says, so the same whole-values
+            // rule applies to it (the fuzzer found a UL of 6 bytes shifting the stream into a 1.3 GB
+            // "length").
+            let value_size = if tag.0 == ITEM_GROUP { 2 } else { value_size(dictionary_vr(tag)) };
             return Ok(Some(Header {
                 tag,
                 length: u32_of([raw[4], raw[5], raw[6], raw[7]]),
                 sequence: false,
-                value_size: 2,
+                value_size,
             }));
         }
         let vr = [raw[4], raw[5]];
-        let value_size = VALUE_SIZES.iter().find(|(v, _)| **v == vr).map_or(2, |(_, size)| *size);
+        let value_size = value_size(Some(vr));
         if SHORT_VRS.contains(&&vr) {
             return Ok(Some(Header { tag, length: u32::from(u16_at(6)), sequence: false, value_size }));
         }
@@ -189,8 +212,12 @@ impl<R: Read + Seek> Walk<'_, R> {
         }
         while self.position < end {
             let Some(header) = self.header(syntax)? else { return Ok(Ok(())) };
-            if header.tag.0 == ITEM_GROUP && header.tag.1 != ITEM {
-                // An item or sequence delimiter: the container it closes ends here.
+            let delimiter =
+                header.tag == (ITEM_GROUP, ITEM_DELIMITER) || header.tag == (ITEM_GROUP, SEQUENCE_DELIMITER);
+            if delimiter && depth > 0 {
+                // The container it closes ends here. Any other (FFFE,xxxx) tag, and a delimiter outside
+                // every container, dicom-rs reads as an element like any other (the fuzzer found
+                // (FFFE,FFFF) with a 4 GB length taken for a delimiter and left unchecked).
                 return Ok(Ok(()));
             }
             if header.length == UNDEFINED {
@@ -218,7 +245,8 @@ impl<R: Read + Seek> Walk<'_, R> {
             }
             // Items and sequences hold elements whose lengths must fit inside them; implicit VR does
             // not say which elements are sequences, so any value that starts with an item is walked.
-            let nested = header.tag.0 == ITEM_GROUP || header.sequence || self.starts_with_item(syntax)?;
+            let nested =
+                header.tag == (ITEM_GROUP, ITEM) || header.sequence || self.starts_with_item(syntax)?;
             if nested {
                 let inner = self.data_set(syntax, value_end, depth + 1)?;
                 if inner.is_err() {

@@ -20,7 +20,12 @@ fn cases(target: &str) -> Vec<PathBuf> {
 /// `oom-fl-length-not-multiple-of-4`, a 26-byte FL value of which dicom-rs reads 24 bytes, so the next
 /// element started two bytes early with a 775 MB length; `oom-meta-group-length`, a meta group whose
 /// group length ends it before a stray non-0002 element (dicom-rs reads by the length, the check read by
-/// group and so walked a different data set). Each is now refused by the length check.
+/// group and so walked a different data set); `oom-u32-values`, an implicit-VR data set whose element
+/// (0000,0000), UL by the dictionary, claims 206 bytes: dicom-rs reads 51 values and leaves two bytes,
+/// so the stream shifts into a 1.3 GB length (the check now takes implicit VRs from the standard
+/// dictionary); `oom-item-group-element`, an element (FFFE,FFFF) with a 4 GB length, which the check
+/// took for a delimiter and so stopped at, while dicom-rs reads it as a value. Each is now refused by
+/// the length check.
 #[test]
 fn dicom_crashes_are_typed_errors() {
     for case in cases("dicom").into_iter().filter(|c| !c.ends_with("panic-bits-stored")) {
