@@ -72,8 +72,8 @@ pub fn measure_coverage<'s>(
     for (pass, index) in passes.iter().zip(&indexes) {
         let scene = pass.scene();
         // Each worker marks what its views see in a bitset of its own; the bitsets are or-ed together,
-        // which gives the same bits in any grouping. A worker takes consecutive views in order, so by ID
-        // buffers each skips the samples the ones before it saw.
+        // which gives the same bits in any grouping. A worker takes consecutive views in order, so by either
+        // method each skips the samples the ones before it saw.
         let by_worker = match method {
             Method::IdBuffer => pass
                 .views()
@@ -104,7 +104,6 @@ pub fn measure_coverage<'s>(
                     || vec![0u64; words],
                     |mut bits, view| {
                         let camera = Camera::new(view, footprint);
-                        let mark = |s| set_bit(&mut bits, s);
                         rays::seen_by_view(
                             scene,
                             index,
@@ -112,7 +111,7 @@ pub fn measure_coverage<'s>(
                             &camera,
                             tolerance,
                             rays::BEYOND_SAMPLE,
-                            mark,
+                            &mut bits,
                         );
                         bits
                     },
@@ -252,11 +251,6 @@ impl<'s> Coverage<'s> {
     }
 }
 
-/// Sets bit `s` of a sample bitset.
-fn set_bit(bits: &mut [u64], s: u32) {
-    bits[s as usize / 64] |= 1 << (s % 64);
-}
-
 /// `a | b`, word by word, in `a`.
 fn or_bits(mut a: Vec<u64>, b: Vec<u64>) -> Vec<u64> {
     for (a, b) in a.iter_mut().zip(b) {
@@ -388,10 +382,9 @@ mod tests {
             for view in pass.views().iter().step_by(4) {
                 let camera = Camera::new(view, footprint);
                 let by_rays = |beyond| {
-                    let mut seen = Vec::new();
-                    let mark = |s| seen.push(s);
-                    rays::seen_by_view(scene, &index, &surface, &camera, tolerance, beyond, mark);
-                    seen
+                    let mut bits = vec![0u64; surface.sample_count().div_ceil(64)];
+                    rays::seen_by_view(scene, &index, &surface, &camera, tolerance, beyond, &mut bits);
+                    bits
                 };
                 assert_eq!(by_rays(rays::BEYOND_SAMPLE), by_rays(f64::INFINITY), "pass {i}, view {view:?}");
             }

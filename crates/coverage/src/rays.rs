@@ -12,11 +12,12 @@ use crate::pass::{NOT_IN_PASS, PassIndex};
 /// How far past a sample, relative to its distance, its occlusion ray looks.
 pub(crate) const BEYOND_SAMPLE: f64 = 1e-4;
 
-/// Passes to `seen` the samples the camera sees, found through the sample grid: every cell that may hold
-/// a resolved point is scanned, and each of the pass's samples in it is kept when it passes
-/// [`Camera::resolve`] and nothing on its line of sight stands more than `tolerance_mm` in front of its
-/// triangle's plane. The occlusion rays look `beyond` (relative to the sample's distance;
-/// [`BEYOND_SAMPLE`] suffices) past their samples.
+/// Sets in `seen` (one bit per surface sample) the samples the camera sees, found through the sample
+/// grid: every cell that may hold a resolved point is scanned, and each of the pass's samples in it is
+/// kept when it passes [`Camera::resolve`] and nothing on its line of sight stands more than
+/// `tolerance_mm` in front of its triangle's plane. The occlusion rays look `beyond` (relative to the
+/// sample's distance; [`BEYOND_SAMPLE`] suffices) past their samples. Samples already set cost no ray:
+/// a worker runs its views in camera order, and each sees much of what the one before saw.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,
@@ -24,7 +25,7 @@ pub(crate) fn seen_by_view(
     camera: &Camera,
     tolerance_mm: f64,
     beyond: f64,
-    mut seen: impl FnMut(u32),
+    seen: &mut [u64],
 ) {
     let (samples, grid) = (surface.samples(), surface.grid());
     let reach = camera.reach();
@@ -36,7 +37,8 @@ pub(crate) fn seen_by_view(
         }
         for &s in grid.points_in(cell) {
             let t = index.owner(s);
-            if t == NOT_IN_PASS {
+            let (word, mask) = (s as usize / 64, 1u64 << (s % 64));
+            if t == NOT_IN_PASS || seen[word] & mask != 0 {
                 continue;
             }
             let p = samples.position(s);
@@ -44,7 +46,7 @@ pub(crate) fn seen_by_view(
             if camera.resolve(p, normal).is_some()
                 && unoccluded(scene, camera.position(), p, normal, tolerance_mm, beyond)
             {
-                seen(s);
+                seen[word] |= mask;
             }
         }
     }
