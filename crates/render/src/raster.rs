@@ -74,6 +74,7 @@ impl Rasterizer {
             return self.finish(scene, view);
         }
         let region = frustum(look, right, up, [a0, a1], [b0, b1], width, height, far);
+        let lattice = Lattice::new([a0, a1], [b0, b1], width, height, far);
         scene.slots_in(origin.as_vec3().to_array(), &region, &mut self.slots, &mut self.stack);
         let to_camera = |c: [f32; 3]| {
             let p = DVec3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2])) - origin;
@@ -84,7 +85,7 @@ impl Rasterizer {
             let corners = [to_camera(c0), to_camera(c1), to_camera(c2)];
             // Most triangles of a view are far and smaller than a pixel, and span no pixel centre:
             // the range test is what most of them get.
-            let Some([x0, x1, y0, y1]) = pixel_range(corners, far, [a0, a1], [b0, b1], width, height) else {
+            let Some([x0, x1, y0, y1]) = lattice.pixel_range(corners) else {
                 continue;
             };
             let Some(setup) = Setup::new(corners, [a0, a1], [b0, b1]) else { continue };
@@ -163,25 +164,72 @@ impl Setup {
     }
 }
 
-/// The pixel index range `[x₀, x₁, y₀, y₁]` whose centres the outline of the triangle with camera-space
-/// corners `q` may cover: its projection, clipped to `z ≥ NEAR_MM`, grown by a hair for rounding and cut
-/// to the image. `None` when nothing of it lies in front of the camera, all of it lies beyond `far`, or
-/// the range holds no pixel centre.
-fn pixel_range(
-    q: [DVec3; 3],
-    far: f64,
-    [a0, a1]: [f64; 2],
-    [b0, b1]: [f64; 2],
-    width: u32,
-    height: u32,
-) -> Option<[u32; 4]> {
-    if q.iter().all(|p| p.z > far * (1.0 + f64::from(CULL_SLACK))) {
-        return None;
+/// A view's pixel lattice as the range test needs it: pixel `x` sits at the column offset `a₀ + a₁·x`
+/// (`a₁ > 0`), pixel `y` at the row offset `b₀ + b₁·y` (`b₁ < 0`), and nothing beyond `far_z` along
+/// `look` counts. The reciprocals turn the per-triangle divisions into products; their rounding (a few
+/// ulps) is far inside the hair the range is grown by.
+#[derive(Clone, Copy, Debug)]
+struct Lattice {
+    a0: f64,
+    b0: f64,
+    per_a: f64,
+    per_b: f64,
+    last: [f64; 2],
+    far_z: f64,
+}
+
+impl Lattice {
+    fn new([a0, a1]: [f64; 2], [b0, b1]: [f64; 2], width: u32, height: u32, far: f64) -> Self {
+        let last = [f64::from(width - 1), f64::from(height - 1)];
+        Self { a0, b0, per_a: 1.0 / a1, per_b: 1.0 / b1, last, far_z: far * (1.0 + f64::from(CULL_SLACK)) }
     }
+
+    /// The pixel index range `[x₀, x₁, y₀, y₁]` whose centres the outline of the triangle with
+    /// camera-space corners `q` may cover: its projection, clipped to `z ≥ NEAR_MM`, grown by a hair for
+    /// rounding and cut to the image. `None` when nothing of it lies in front of the camera, all of it
+    /// lies beyond the far plane, or the range holds no pixel centre.
+    ///
+    /// Most triangles of a view are far and smaller than a pixel and span no pixel centre, so this is
+    /// all most of them get: the common case (every corner in front) takes three reciprocals and plain
+    /// comparisons.
+    #[inline(always)]
+    fn pixel_range(&self, q: [DVec3; 3]) -> Option<[u32; 4]> {
+        if q[0].z > self.far_z && q[1].z > self.far_z && q[2].z > self.far_z {
+            return None;
+        }
+        let ([a_lo, b_lo], [a_hi, b_hi]) = if q[0].z >= NEAR_MM && q[1].z >= NEAR_MM && q[2].z >= NEAR_MM {
+            projected(q)
+        } else {
+            clipped(q)?
+        };
+        let (x0, x1) = span((a_lo - self.a0) * self.per_a, (a_hi - self.a0) * self.per_a, self.last[0])?;
+        // b₁ < 0: the highest offset is the lowest row.
+        let (y0, y1) = span((b_hi - self.b0) * self.per_b, (b_lo - self.b0) * self.per_b, self.last[1])?;
+        Some([x0, x1, y0, y1])
+    }
+}
+
+/// The bounding box `([a, b] low, [a, b] high)` of the projections `(x/z, y/z)` of corners all in front.
+#[inline(always)]
+fn projected(q: [DVec3; 3]) -> ([f64; 2], [f64; 2]) {
+    let at = |p: DVec3| {
+        let w = 1.0 / p.z;
+        [p.x * w, p.y * w]
+    };
+    let [p, r, s] = [at(q[0]), at(q[1]), at(q[2])];
+    let low = |i: usize| lesser(lesser(p[i], r[i]), s[i]);
+    let high = |i: usize| greater(greater(p[i], r[i]), s[i]);
+    ([low(0), low(1)], [high(0), high(1)])
+}
+
+/// [`projected`] for a triangle reaching behind `z = NEAR_MM`: the box of the part in front, `None`
+/// when no part is.
+#[cold]
+fn clipped(q: [DVec3; 3]) -> Option<([f64; 2], [f64; 2])> {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     let mut take = |p: DVec3| {
         let (a, b) = (p.x / p.z, p.y / p.z);
-        (lo, hi) = ([lo[0].min(a), lo[1].min(b)], [hi[0].max(a), hi[1].max(b)]);
+        (lo, hi) = ([lesser(lo[0], a), lesser(lo[1], b)], [greater(hi[0], a), greater(hi[1], b)]);
     };
     for i in 0..3 {
         let (p, r) = (q[i], q[(i + 1) % 3]);
@@ -192,22 +240,32 @@ fn pixel_range(
             take(p + (r - p) * ((NEAR_MM - p.z) / (r.z - p.z)));
         }
     }
-    if lo[0] > hi[0] {
-        return None;
-    }
-    // Pixel x sits at a = a₀ + a₁·x (a₁ > 0), pixel y at b = b₀ + b₁·y (b₁ < 0).
-    let span = |from: f64, to: f64, last: u32| {
-        let (from, to) = (from.min(to), from.max(to));
-        let hair = 1e-9 * (1.0 + from.abs().max(to.abs()));
-        // Cut to the image first, so the integer conversions below are exact floors.
-        let (from, to) = ((from - hair).max(-1.0), (to + hair).min(f64::from(last) + 1.0));
-        let first = (floor(from) + i64::from(floor_f(from) < from)).max(0);
-        let last_covered = floor(to).min(i64::from(last));
-        (first <= last_covered).then_some((first as u32, last_covered as u32))
-    };
-    let (x0, x1) = span((lo[0] - a0) / a1, (hi[0] - a0) / a1, width - 1)?;
-    let (y0, y1) = span((lo[1] - b0) / b1, (hi[1] - b0) / b1, height - 1)?;
-    Some([x0, x1, y0, y1])
+    (lo[0] <= hi[0]).then_some((lo, hi))
+}
+
+/// The pixel indices `first ..= last` in `[0, last_index]` whose centres lie in `[from, to]` (pixel
+/// units) grown by a relative hair; `None` when there are none.
+#[inline(always)]
+fn span(from: f64, to: f64, last_index: f64) -> Option<(u32, u32)> {
+    let hair = 1e-9 * (1.0 + greater(from.abs(), to.abs()));
+    // Cut to the image first, so the integer conversions below are exact floors.
+    let (from, to) = (greater(from - hair, -1.0), lesser(to + hair, last_index + 1.0));
+    let first = floor(from) + i64::from(floor_f(from) < from);
+    let last = lesser(floor_f(to), last_index) as i64;
+    (first.max(0) <= last).then_some((first.max(0) as u32, last as u32))
+}
+
+/// The lesser of two numbers that are not NaN, as one instruction (`f64::min` also orders NaNs, which
+/// costs a compare and blends on every call).
+#[inline(always)]
+fn lesser(a: f64, b: f64) -> f64 {
+    if b < a { b } else { a }
+}
+
+/// The greater of two numbers that are not NaN (see [`lesser`]).
+#[inline(always)]
+fn greater(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
 }
 
 /// The region a view's pixel centres can see up to `far` along `look`, as half-spaces `n · x ≥ c`
