@@ -97,17 +97,19 @@ pub(crate) fn measure(
     let [ante_views, retro_views] = through_views;
     let (ante_views, retro_views) = (ante_views?, retro_views?);
     let through = |views: &[View]| measure_coverage(&surface, &[Pass::whole(whole, views)], Method::IdBuffer);
-    let antegrade = through(&ante_views)?;
-    let retrograde = through(&retro_views)?;
-
-    let flyover = measure_fly_over(&surface, inputs.halves, &inputs.scenes.halves, inputs.fly_over, side)?;
-    let turned = SplitParams { angle_deg: inputs.split.angle_deg + 90.0, ..*inputs.split };
-    let halves_90 = flyover_split::split(inputs.mesh, inputs.centerline, inputs.rings, &turned)?;
-    let fly_over_90 =
-        flyover_camera::fly_over(inputs.centerline, &halves_90, inputs.rings, inputs.fly_over_params)?;
-    let scenes_90 = [Scene::new(halves_90.halves()[0].mesh())?, Scene::new(halves_90.halves()[1].mesh())?];
+    // The 90° repeat's split, cameras and scenes are largely serial work: done beside the measurements,
+    // they fill the cores those leave idle.
+    let (turned, (antegrade, retrograde)) =
+        rayon::join(|| turned_split(inputs), || (through(&ante_views), through(&retro_views)));
+    let (antegrade, retrograde) = (antegrade?, retrograde?);
+    let (halves_90, fly_over_90) = turned?;
+    let scene_of = |half: usize| Scene::new(halves_90.halves()[half].mesh());
+    let (scenes_90, flyover) = rayon::join(
+        || Ok::<_, PipelineError>([scene_of(0)?, scene_of(1)?]),
+        || measure_fly_over(&surface, inputs.halves, &inputs.scenes.halves, inputs.fly_over, side),
+    );
+    let (flyover, scenes_90) = (flyover?, scenes_90?);
     let flyover_90 = measure_fly_over(&surface, &halves_90, &scenes_90, &fly_over_90, side)?;
-
     let methods_agree_pp = methods_agreement(&surface, whole, &ante_views, params.agreement_stride)?;
     let polyps: Vec<PolypSpec> = inputs.truth.map_or_else(Vec::new, |t| {
         t.polyps
@@ -145,6 +147,14 @@ pub(crate) fn measure(
         profiles,
         summaries: [flyover_coverage::summary(&flyover), flyover_coverage::summary(&both_through)],
     })
+}
+
+/// The split turned by 90° from the pipeline's, and the fly-over cameras over its halves.
+fn turned_split(inputs: &CoverageInputs<'_>) -> Result<(Halves, CameraPath), PipelineError> {
+    let turned = SplitParams { angle_deg: inputs.split.angle_deg + 90.0, ..*inputs.split };
+    let halves = flyover_split::split(inputs.mesh, inputs.centerline, inputs.rings, &turned)?;
+    let cameras = flyover_camera::fly_over(inputs.centerline, &halves, inputs.rings, inputs.fly_over_params)?;
+    Ok((halves, cameras))
 }
 
 /// A fly-over's coverage: each half's views cast against that half only.
