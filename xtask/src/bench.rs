@@ -217,18 +217,32 @@ fn rays_row(
 /// grow as scale³ and triangles about as scale².
 const SCALES: [f64; 3] = [0.5, 0.75, 1.0];
 
-/// How a stage's work is sized: the whole grid, or the surface.
+/// How a stage's work is sized: the whole grid, the grid fast marching runs on (blocks of whole voxels,
+/// `flyover_centerline::march_grid_dims`), or the surface.
 #[derive(Clone, Copy, PartialEq)]
 enum Size {
     Voxels,
+    MarchBlocks,
     Triangles,
+}
+
+impl Size {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Voxels => "voxels",
+            Self::MarchBlocks => "march blocks",
+            Self::Triangles => "triangles",
+        }
+    }
 }
 
 /// The stages of the scaling study, each with the size its work should follow.
 const SCALED_STAGES: [(&str, Size); 7] = [
     ("segment", Size::Voxels),
     ("distance field", Size::Voxels),
-    ("centerline path", Size::Voxels),
+    // Blocks of whole voxels of at least 1.5 mm: every voxel of the ¾ grid (0.99 mm), 2 × 2 × 2 of the full
+    // one (0.74 mm), so the path does not follow the voxels.
+    ("centerline path", Size::MarchBlocks),
     ("marching cubes", Size::Triangles),
     ("rings", Size::Triangles),
     ("split + cameras", Size::Triangles),
@@ -239,6 +253,7 @@ const SCALED_STAGES: [(&str, Size); 7] = [
 struct ScalePoint {
     scale: f64,
     dims: [usize; 3],
+    march_blocks: usize,
     triangles: usize,
     /// Best time of each of [`SCALED_STAGES`], s.
     seconds: Vec<f64>,
@@ -248,6 +263,7 @@ impl ScalePoint {
     fn size(&self, size: Size) -> f64 {
         match size {
             Size::Voxels => self.dims.iter().product::<usize>() as f64,
+            Size::MarchBlocks => self.march_blocks as f64,
             Size::Triangles => self.triangles as f64,
         }
     }
@@ -261,7 +277,7 @@ fn scaling_study(repeat: usize) -> Result<Vec<ScalePoint>> {
         .map(|&scale| {
             let input = Input::Phantom(PhantomParams::preset(Preset::Clinical).with_grid_scale(scale)?);
             let mut seconds = vec![f64::INFINITY; SCALED_STAGES.len()];
-            let (mut dims, mut triangles) = ([0; 3], 0);
+            let (mut dims, mut march_blocks, mut triangles) = ([0; 3], 0, 0);
             for _ in 0..repeat.max(1) {
                 let run = run_stages(&input, &params)?;
                 let s = &run.report.stages;
@@ -277,10 +293,14 @@ fn scaling_study(repeat: usize) -> Result<Vec<ScalePoint>> {
                     coverage.seconds,
                 ];
                 seconds.iter_mut().zip(times).for_each(|(best, t)| *best = best.min(t));
-                (dims, triangles) = (run.source.scan().dims(), run.mesh.triangle_count());
+                let march = flyover_centerline::march_grid_dims(&run.distance, &params.centerline);
+                (dims, march_blocks, triangles) =
+                    (run.source.scan().dims(), march.iter().product(), run.mesh.triangle_count());
             }
-            eprintln!("scaling: scale {scale}: {dims:?} voxels, {triangles} triangles");
-            Ok(ScalePoint { scale, dims, triangles, seconds })
+            eprintln!(
+                "scaling: scale {scale}: {dims:?} voxels, {march_blocks} march blocks, {triangles} triangles"
+            );
+            Ok(ScalePoint { scale, dims, march_blocks, triangles, seconds })
         })
         .collect()
 }
@@ -313,10 +333,15 @@ fn scaling_table(points: &[ScalePoint]) -> String {
     );
     for p in points {
         let [i, j, k] = p.dims;
-        md += &format!(" {}: {i}×{j}×{k}, {:.2} M triangles (s) |", p.scale, p.triangles as f64 / 1e6);
+        md += &format!(
+            " {}: {i}×{j}×{k}, {:.1} M march blocks, {:.2} M triangles (s) |",
+            p.scale,
+            p.march_blocks as f64 / 1e6,
+            p.triangles as f64 / 1e6
+        );
     }
-    md += " b vs voxels | b vs triangles | growth |\n|---|";
-    md += &"---|".repeat(points.len() + 3);
+    md += " b vs voxels | b vs march blocks | b vs triangles | growth |\n|---|";
+    md += &"---|".repeat(points.len() + 4);
     md += "\n";
     let sizes = |size| points.iter().map(|p| p.size(size)).collect::<Vec<_>>();
     for (n, &(stage, follows)) in SCALED_STAGES.iter().enumerate() {
@@ -326,12 +351,13 @@ fn scaling_table(points: &[ScalePoint]) -> String {
         for t in &times {
             md += &format!(" {t:.3} |");
         }
-        let by = if follows == Size::Voxels { "voxels" } else { "triangles" };
         md += &format!(
-            " {:.2} | {:.2} | {} in {by} |\n",
+            " {:.2} | {:.2} | {:.2} | {} in {} |\n",
             b(Size::Voxels),
+            b(Size::MarchBlocks),
             b(Size::Triangles),
-            growth(b(follows))
+            growth(b(follows)),
+            follows.name()
         );
     }
     md

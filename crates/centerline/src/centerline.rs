@@ -253,6 +253,16 @@ pub fn extract_centerline(
     build(field, &recentred(field, &smoothed, params, search_mm), params)
 }
 
+/// The grid [`extract_centerline`] marches on first for `field`: blocks per axis of as many whole voxels
+/// as fit in [`CenterlineParams::march_spacing_mm`] (falling back to the voxels only when the blocks lose
+/// the lumen's connectivity). The path's cost grows with this grid, not with the scan: a grid whose
+/// spacing lies just below the march spacing marches on every voxel, one just above on blocks of two.
+pub fn march_grid_dims(field: &DistanceField, params: &CenterlineParams) -> [usize; 3] {
+    let factor = march_factor(field, params.march_spacing_mm);
+    let fine = field.dims();
+    std::array::from_fn(|a| fine[a].div_ceil(factor[a]))
+}
+
 /// Voxels per block along each axis: as many whole voxels as fit in `march_spacing_mm`, at least one.
 fn march_factor(field: &DistanceField, march_spacing_mm: f64) -> [usize; 3] {
     // A hair of tolerance so that 2 × 0.75 mm counts as fitting in 1.5 mm.

@@ -50,7 +50,9 @@ mod radix;
 mod report;
 mod sparse;
 
-pub use centerline::{Centerline, CenterlineParams, CenterlinePoint, Endpoints, extract_centerline};
+pub use centerline::{
+    Centerline, CenterlineParams, CenterlinePoint, Endpoints, extract_centerline, march_grid_dims,
+};
 pub use distance::{DistanceField, distance_field};
 pub use error::CenterlineError;
 pub use export::{

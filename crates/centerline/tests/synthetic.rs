@@ -5,8 +5,8 @@
 
 use flyover_centerline::{
     CSV_HEADER, Centerline, CenterlineError, CenterlineParams, CenterlinePoint, Endpoints, MARKUPS_SCHEMA,
-    distance_field, distance_summary, error_vs_truth, extract_centerline, save_csv, save_markups, summary,
-    write_csv, write_markups,
+    distance_field, distance_summary, error_vs_truth, extract_centerline, march_grid_dims, save_csv,
+    save_markups, summary, write_csv, write_markups,
 };
 use flyover_volume::{Connectivity, Geometry, LumenMask, Volume};
 use glam::DVec3;
@@ -371,4 +371,21 @@ fn summaries_are_key_value_lines() {
     assert!(s.contains(&format!("points = {}\n", c.len())), "{s}");
     assert!(s.contains(&format!("segments = {}\n", c.segment_count())), "{s}");
     assert!(distance_summary(&field).contains(&format!("lumen_voxels = {}\n", field.lumen_voxels())));
+}
+
+#[test]
+fn the_march_grid_takes_whole_voxels_up_to_the_march_spacing() {
+    // The same tube on 0.74 mm voxels (two fit in 1.5 mm) and on 0.99 mm voxels (one does), and with
+    // the blocks turned off.
+    let tube = |p: DVec3| to_segment(p, DVec3::new(6.0, 6.0, 4.0), DVec3::new(6.0, 6.0, 26.0)) < 3.0;
+    let params = CenterlineParams::default();
+    for (spacing, factor) in [(0.74, 2), (0.99, 1)] {
+        let n = (30.0 / spacing) as usize;
+        let field = distance_field(&mask([n, n, n], DVec3::splat(spacing), tube)).unwrap();
+        let [i, j, k] = field.dims();
+        let expected = [i.div_ceil(factor), j.div_ceil(factor), k.div_ceil(factor)];
+        assert_eq!(march_grid_dims(&field, &params), expected, "spacing {spacing}");
+        let voxels = CenterlineParams { march_spacing_mm: 0.0, ..params };
+        assert_eq!(march_grid_dims(&field, &voxels), [i, j, k], "spacing {spacing}, no blocks");
+    }
 }
