@@ -125,9 +125,24 @@ impl<'a> Reader<'a> {
         &mut self,
         min_item_bytes: usize,
         what: &'static str,
+        item: impl FnMut(&mut Self) -> Result<T, EntryError>,
+    ) -> Result<Vec<T>, EntryError> {
+        self.list_at_most(u64::MAX, min_item_bytes, what, item)
+    }
+
+    /// [`Reader::list`] of at most `limit` items: a longer count is [`EntryError::OverLimit`] before
+    /// anything is allocated or decoded, however many bytes follow.
+    pub(crate) fn list_at_most<T>(
+        &mut self,
+        limit: u64,
+        min_item_bytes: usize,
+        what: &'static str,
         mut item: impl FnMut(&mut Self) -> Result<T, EntryError>,
     ) -> Result<Vec<T>, EntryError> {
         let count = self.u64(what)?;
+        if count > limit {
+            return Err(EntryError::OverLimit { what, count, limit });
+        }
         let needed = count.saturating_mul(min_item_bytes.max(1) as u64);
         if needed > self.rest.len() as u64 {
             return Err(EntryError::Truncated { what, needed, left: self.rest.len() as u64 });
@@ -183,5 +198,15 @@ mod tests {
         let err = Reader::new(&bytes).list(4, "items", |r| r.f32("item")).unwrap_err();
         assert!(matches!(err, EntryError::Truncated { what: "items", .. }), "{err}");
         assert!(Reader::new(&bytes).section("s").is_err());
+    }
+
+    #[test]
+    fn a_list_over_its_limit_is_refused_even_when_the_bytes_are_there() {
+        let mut w = Writer::default();
+        w.list(&[1u32, 2, 3], |w, v| w.u32(*v));
+        let bytes = w.into_bytes();
+        let err = Reader::new(&bytes).list_at_most(2, 4, "items", |r| r.u32("item")).unwrap_err();
+        assert_eq!(err, EntryError::OverLimit { what: "items", count: 3, limit: 2 });
+        assert_eq!(Reader::new(&bytes).list_at_most(3, 4, "items", |r| r.u32("item")).unwrap(), [1, 2, 3]);
     }
 }

@@ -13,11 +13,11 @@ use flyover_centerline::{Centerline, CenterlinePoint, DistanceField};
 use flyover_mesh::{DroppedPieces, Extraction, SurfaceMesh};
 use flyover_rings::{GuardCounts, Rings};
 use flyover_split::{Cut, Half, Halves};
-use flyover_volume::{AirComponent, Geometry, IndexBox, LumenMask, MAX_VOXELS, Volume};
+use flyover_volume::{AirComponent, Geometry, IndexBox, LumenMask, Volume};
 use glam::{DMat3, DVec3};
 
-use super::EntryError;
 use super::bytes::{Reader, Writer};
+use super::{DecodeLimits, EntryError};
 
 /// A stage's artifact, borrowed from a run to be stored.
 pub(crate) enum Artifact<'a> {
@@ -127,22 +127,27 @@ pub(crate) fn encode_payload(artifact: &Artifact<'_>) -> Vec<u8> {
     w.into_bytes()
 }
 
-pub(crate) fn decode_payload(stage: &str, bytes: &[u8]) -> Result<Payload, EntryError> {
+/// Decodes the payload of `stage`'s entry (what follows the checksum in [`decode_entry`](super::decode_entry)),
+/// refusing any count over `limits` before allocating for it. Safe on arbitrary bytes: anything but a
+/// complete, well-formed payload whose parts pass their constructors is an [`EntryError`]. The entry's
+/// checksum keeps random bytes from ever reaching this, so it is public for fuzzing it directly.
+pub fn decode_payload(stage: &str, bytes: &[u8], limits: &DecodeLimits) -> Result<Payload, EntryError> {
     let mut r = Reader::new(bytes);
     let payload = match stage {
-        "segment" => Payload::Segment(get_lumen(&mut r)?),
+        "segment" => Payload::Segment(get_lumen(&mut r, limits)?),
         "centerline" => {
             let mut s = r.section("distance values")?;
-            let distance_values = s.list(4, "distance values", |r| r.f32("distance value"))?;
+            let distance_values =
+                s.list_at_most(limits.max_voxels, 4, "distance values", |r| r.f32("distance value"))?;
             s.finish("distance values")?;
             let mut s = r.section("centerline")?;
-            let centerline = get_centerline(&mut s)?;
+            let centerline = get_centerline(&mut s, limits)?;
             s.finish("centerline")?;
             Payload::Centerline { distance_values, centerline }
         }
         "mesh" => {
             let mut s = r.section("mesh")?;
-            let mesh = get_mesh(&mut s)?;
+            let mesh = get_mesh(&mut s, limits)?;
             s.finish("mesh")?;
             let mut s = r.section("dropped pieces")?;
             let dropped = DroppedPieces {
@@ -155,7 +160,7 @@ pub(crate) fn decode_payload(stage: &str, bytes: &[u8]) -> Result<Payload, Entry
         }
         "rings" => {
             let mut s = r.section("ring points")?;
-            let points = s.list(4, "ring points", |r| r.u32("ring point"))?;
+            let points = s.list_at_most(limits.max_triangles, 4, "ring points", |r| r.u32("ring point"))?;
             s.finish("ring points")?;
             let mut s = r.section("guard")?;
             let guard = get_guard(&mut s)?;
@@ -165,14 +170,17 @@ pub(crate) fn decode_payload(stage: &str, bytes: &[u8]) -> Result<Payload, Entry
         "split" => {
             let mut half = || -> Result<Half, EntryError> {
                 let mut s = r.section("half")?;
-                let mesh = get_mesh(&mut s)?;
-                let source = s.list(4, "source triangles", |r| r.u32("source triangle"))?;
+                let mesh = get_mesh(&mut s, limits)?;
+                let source = s.list_at_most(limits.max_triangles, 4, "source triangles", |r| {
+                    r.u32("source triangle")
+                })?;
                 s.finish("half")?;
                 Half::from_parts(mesh, source).map_err(|e| invalid("half", e))
             };
             let halves = [half()?, half()?];
             let mut s = r.section("cut")?;
-            let ring_areas_mm2 = s.list(16, "ring areas", |r| r.f64s::<2>("ring area"))?;
+            let ring_areas_mm2 =
+                s.list_at_most(limits.max_points, 16, "ring areas", |r| r.f64s::<2>("ring area"))?;
             let clipped_triangles = s.usize("clipped triangles")?;
             let cut_vertices = s.usize("cut vertices")?;
             s.finish("cut")?;
@@ -181,7 +189,7 @@ pub(crate) fn decode_payload(stage: &str, bytes: &[u8]) -> Result<Payload, Entry
         "camera" => {
             let mut path = || -> Result<CameraPath, EntryError> {
                 let mut s = r.section("camera path")?;
-                let path = get_path(&mut s)?;
+                let path = get_path(&mut s, limits)?;
                 s.finish("camera path")?;
                 Ok(path)
             };
@@ -253,7 +261,7 @@ fn mask_runs(voxels: &[u8]) -> Vec<u32> {
     runs
 }
 
-fn get_lumen(r: &mut Reader<'_>) -> Result<LumenMask, EntryError> {
+fn get_lumen(r: &mut Reader<'_>, limits: &DecodeLimits) -> Result<LumenMask, EntryError> {
     let mut s = r.section("grid")?;
     let dims = [s.usize("dims")?, s.usize("dims")?, s.usize("dims")?];
     let origin = DVec3::from_array(s.f64s("origin")?);
@@ -261,14 +269,12 @@ fn get_lumen(r: &mut Reader<'_>) -> Result<LumenMask, EntryError> {
     let direction = DMat3::from_cols_array(&s.f64s("direction")?);
     s.finish("grid")?;
     let geometry = Geometry::new(origin, spacing, direction).map_err(|e| invalid("geometry", e))?;
-    let voxels = dims.iter().try_fold(1u64, |n, &d| n.checked_mul(d as u64)).filter(|&n| n <= MAX_VOXELS);
-    let Some(voxels) = voxels else {
-        return Err(EntryError::Invalid {
-            what: "dims",
-            problem: format!("{dims:?} exceed {MAX_VOXELS} voxels"),
-        });
-    };
+    let voxels = dims.iter().try_fold(1u64, |n, &d| n.checked_mul(d as u64)).unwrap_or(u64::MAX);
+    if voxels > limits.max_voxels {
+        return Err(EntryError::OverLimit { what: "mask voxels", count: voxels, limit: limits.max_voxels });
+    }
     let mut s = r.section("mask runs")?;
+    // The runs' bytes bound their count; what they expand to is checked against the grid next.
     let runs = s.list(4, "mask runs", |r| r.u32("mask run"))?;
     s.finish("mask runs")?;
     let total = runs.iter().map(|&n| u64::from(n)).sum::<u64>();
@@ -283,7 +289,7 @@ fn get_lumen(r: &mut Reader<'_>) -> Result<LumenMask, EntryError> {
     }
     let mask = Volume::from_vec(dims, mask, geometry).map_err(|e| invalid("mask", e))?;
     let mut s = r.section("components")?;
-    let components = s.list(66, "components", |r| {
+    let components = s.list_at_most(limits.max_voxels, 66, "components", |r| {
         let voxels = r.u64("component voxels")?;
         let volume_ml = r.f64("component volume")?;
         let min = [r.usize("bbox")?, r.usize("bbox")?, r.usize("bbox")?];
@@ -317,9 +323,9 @@ fn put_centerline(w: &mut Writer, centerline: &Centerline) {
     });
 }
 
-fn get_centerline(r: &mut Reader<'_>) -> Result<Centerline, EntryError> {
+fn get_centerline(r: &mut Reader<'_>, limits: &DecodeLimits) -> Result<Centerline, EntryError> {
     let segment_length_mm = r.f64("segment length")?;
-    let points = r.list(68, "centerline points", |r| {
+    let points = r.list_at_most(limits.max_points, 68, "centerline points", |r| {
         Ok(CenterlinePoint {
             position_mm: DVec3::from_array(r.f64s("point position")?),
             tangent: DVec3::from_array(r.f64s("point tangent")?),
@@ -338,11 +344,12 @@ fn put_mesh(w: &mut Writer, mesh: &SurfaceMesh) {
     w.list(mesh.triangles(), |w, t| t.iter().for_each(|&v| w.u32(v)));
 }
 
-fn get_mesh(r: &mut Reader<'_>) -> Result<SurfaceMesh, EntryError> {
+fn get_mesh(r: &mut Reader<'_>, limits: &DecodeLimits) -> Result<SurfaceMesh, EntryError> {
     let get3f = |r: &mut Reader<'_>| Ok([r.f32("vertex")?, r.f32("vertex")?, r.f32("vertex")?]);
-    let positions = r.list(12, "positions", get3f)?;
-    let normals = r.list(12, "normals", get3f)?;
-    let triangles = r.list(12, "triangles", |r| Ok([r.u32("index")?, r.u32("index")?, r.u32("index")?]))?;
+    let positions = r.list_at_most(limits.max_points, 12, "positions", get3f)?;
+    let normals = r.list_at_most(limits.max_points, 12, "normals", get3f)?;
+    let triangle = |r: &mut Reader<'_>| Ok([r.u32("index")?, r.u32("index")?, r.u32("index")?]);
+    let triangles = r.list_at_most(limits.max_triangles, 12, "triangles", triangle)?;
     SurfaceMesh::new(positions, normals, triangles).map_err(|e| invalid("mesh", e))
 }
 
@@ -405,7 +412,7 @@ fn put_path(w: &mut Writer, path: &CameraPath) {
     w.list(path.raw_elevation_mm(), |w, h| w.f64(*h));
 }
 
-fn get_path(r: &mut Reader<'_>) -> Result<CameraPath, EntryError> {
+fn get_path(r: &mut Reader<'_>, limits: &DecodeLimits) -> Result<CameraPath, EntryError> {
     let navigation = match r.u8("navigation")? {
         FLY_OVER => Navigation::FlyOver,
         ANTEGRADE => Navigation::FlyThrough(Direction::Antegrade),
@@ -415,7 +422,7 @@ fn get_path(r: &mut Reader<'_>) -> Result<CameraPath, EntryError> {
         }
     };
     let step = r.usize("step")?;
-    let frames = r.list(89, "frames", |r| {
+    let frames = r.list_at_most(limits.max_points, 89, "frames", |r| {
         let [position, look, up] =
             [r.f64s("camera")?, r.f64s("camera")?, r.f64s("camera")?].map(DVec3::from_array);
         let camera = Camera::from_unit(position, look, up, r.f64("field of view")?)
@@ -431,8 +438,8 @@ fn get_path(r: &mut Reader<'_>) -> Result<CameraPath, EntryError> {
         };
         Ok(Frame { camera, view, centerline_index: r.usize("centerline index")? })
     })?;
-    let elevation = r.list(8, "elevations", |r| r.f64("elevation"))?;
-    let raw = r.list(8, "raw elevations", |r| r.f64("raw elevation"))?;
+    let elevation = r.list_at_most(limits.max_points, 8, "elevations", |r| r.f64("elevation"))?;
+    let raw = r.list_at_most(limits.max_points, 8, "raw elevations", |r| r.f64("raw elevation"))?;
     CameraPath::from_parts(navigation, frames, step, elevation, raw).map_err(|e| invalid("camera path", e))
 }
 

@@ -18,7 +18,7 @@ use std::path::PathBuf;
 use sha2::{Digest, Sha256};
 
 pub(crate) use codec::Artifact;
-pub use codec::Payload;
+pub use codec::{Payload, decode_payload};
 pub(crate) use key::{Key, KeyChain};
 pub(crate) use store::{Lookup, Store};
 
@@ -48,6 +48,33 @@ pub struct Entry {
     /// The artifact, rebuilt through its constructors (the parts that need upstream artifacts to be
     /// rebuilt are checked as far as they go alone).
     pub payload: Payload,
+}
+
+/// The most a payload may hold: the decoder refuses a larger count before it allocates for it. The
+/// bytes of an entry bound every list already, except the mask, whose run lengths expand a few bytes
+/// into as many voxels as they say; the limits bound that, and keep a fuzz target's iterations small.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DecodeLimits {
+    /// Voxels of the mask's grid (and distance values, components: one at most per voxel).
+    pub max_voxels: u64,
+    /// Triangles of one mesh: the surface, or a half (and ring labels, source triangles: one per
+    /// triangle).
+    pub max_triangles: u64,
+    /// Vertices of one mesh, centerline points and rings, camera frames and elevations.
+    pub max_points: u64,
+}
+
+impl Default for DecodeLimits {
+    /// What a run can make, so that the pipeline refuses no entry it wrote: the reader's
+    /// [`MAX_VOXELS`](flyover_volume::MAX_VOXELS); twice the extractor's
+    /// [`HARD_TRIANGLE_LIMIT`](flyover_mesh::HARD_TRIANGLE_LIMIT), since the cut splits a triangle into
+    /// up to two on one side; and twice the voxels for points, since a centerline has at most one point
+    /// a voxel and the fly-over two frames a point.
+    fn default() -> Self {
+        let voxels = flyover_volume::MAX_VOXELS;
+        let triangles = 2 * flyover_mesh::HARD_TRIANGLE_LIMIT as u64;
+        Self { max_voxels: voxels, max_triangles: triangles, max_points: 2 * voxels }
+    }
 }
 
 /// Why bytes are not a usable entry.
@@ -84,6 +111,16 @@ pub enum EntryError {
     /// The payload does not match its checksum.
     #[error("payload checksum mismatch: the entry is corrupt")]
     Checksum,
+    /// A count beyond the [`DecodeLimits`], refused before anything is allocated for it.
+    #[error("{what}: {count} exceed the limit of {limit}")]
+    OverLimit {
+        /// What was counted.
+        what: &'static str,
+        /// The count the entry states.
+        count: u64,
+        /// The limit.
+        limit: u64,
+    },
     /// The stage name is not one with an entry.
     #[error("unknown stage `{0}`")]
     UnknownStage(String),
@@ -136,7 +173,8 @@ pub enum CacheError {
 }
 
 /// Decodes an entry: the header, the checksum, then every section of the payload; anything but a
-/// complete, well-formed entry is an error. Safe on arbitrary bytes (a fuzz target's entry point).
+/// complete, well-formed entry is an error. Safe on arbitrary bytes (a fuzz target's entry point). The
+/// payload is decoded under the default [`DecodeLimits`], which any entry a run wrote fits.
 pub fn decode_entry(bytes: &[u8]) -> Result<Entry, EntryError> {
     let mut r = Reader::new(bytes);
     if r.take(MAGIC.len(), "magic").map_err(|_| EntryError::BadMagic)? != MAGIC {
@@ -161,7 +199,7 @@ pub fn decode_entry(bytes: &[u8]) -> Result<Entry, EntryError> {
     if Sha256::digest(payload).as_slice() != checksum {
         return Err(EntryError::Checksum);
     }
-    let payload = codec::decode_payload(&stage, payload)?;
+    let payload = codec::decode_payload(&stage, payload, &DecodeLimits::default())?;
     Ok(Entry { stage, key, payload })
 }
 
