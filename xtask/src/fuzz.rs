@@ -1,6 +1,9 @@
 //! `cargo xtask fuzz [--target NAME] [--seconds N]`: writes the seed corpora from our own writers, then
 //! runs each libFuzzer target of `fuzz/` (cargo-fuzz, nightly) for N seconds and prints, per target,
 //! the executions, executions per second and coverage libFuzzer reports. See `fuzz/README.md`.
+//!
+//! The cache target's seeds are the entries a run of the pipeline writes on a small synthetic scan
+//! (`cache_seeds`): each as a whole entry, and its payload alone behind the byte that names its stage.
 
 use std::io::{BufRead, BufReader, Write as _};
 use std::path::{Path, PathBuf};
@@ -9,14 +12,16 @@ use std::process::{Command, Stdio};
 use anyhow::{Context, Result, bail};
 use flate2::Compression;
 use flate2::write::{GzEncoder, ZlibEncoder};
-use flyover_volume::{Geometry, Volume, write_nifti_to, write_nrrd_to};
+use flyover_pipeline::cache::CACHED_STAGES;
+use flyover_pipeline::{Input, Stage, StageParams, run_in_folder};
+use flyover_volume::{Geometry, Volume, write_nifti, write_nifti_to, write_nrrd_to};
 use glam::{DMat3, DVec3};
 
 #[path = "../../crates/volume/tests/support/dicom.rs"]
 mod dicom;
 
 /// The targets of `fuzz/Cargo.toml`, in the order they run.
-const TARGETS: [&str; 4] = ["nifti", "nrrd", "metaimage", "dicom"];
+const TARGETS: [&str; 5] = ["nifti", "nrrd", "metaimage", "dicom", "cache"];
 /// Default run length per target: the ten minutes issue 8 asks for.
 const DEFAULT_SECONDS: u64 = 600;
 /// libFuzzer's per-input time limit (s): a reader that takes this long on a tiny input is hung.
@@ -92,6 +97,7 @@ fn run_target(root: &Path, target: &'static str, seconds: u64) -> Result<Outcome
         format!("-rss_limit_mb={RSS_LIMIT_MB}"),
         "-print_final_stats=1".to_owned(),
     ]);
+
     eprintln!("\n=== fuzz {target} for {seconds} s");
     let mut child = command
         .stderr(Stdio::piped())
@@ -113,14 +119,19 @@ fn run_target(root: &Path, target: &'static str, seconds: u64) -> Result<Outcome
     Ok(Outcome { target, crashed: !status.success(), last_status, stats })
 }
 
+/// Seed files of one target: name and bytes.
+type Seeds = Vec<(String, Vec<u8>)>;
+
 /// Rewrites `dir/<target>/` with the seeds: small valid files from our writers (the same bytes every
 /// time, so the committed seeds only change when a writer does).
 fn write_seeds(dir: &Path) -> Result<()> {
-    let seeds = [
-        ("nifti", nifti_seeds()?),
-        ("nrrd", nrrd_seeds()?),
-        ("metaimage", metaimage_seeds()?),
-        ("dicom", dicom_seeds()),
+    let named = |seeds: Vec<(&str, Vec<u8>)>| seeds.into_iter().map(|(n, b)| (n.to_owned(), b)).collect();
+    let seeds: [(&str, Seeds); 5] = [
+        ("nifti", named(nifti_seeds()?)),
+        ("nrrd", named(nrrd_seeds()?)),
+        ("metaimage", named(metaimage_seeds()?)),
+        ("dicom", named(dicom_seeds())),
+        ("cache", cache_seeds()?),
     ];
     for (target, files) in seeds {
         let folder = dir.join(target);
@@ -231,4 +242,60 @@ fn dicom_seeds() -> Vec<(&'static str, Vec<u8>)> {
     };
     let (a, b, c) = (slice(10.0), slice(12.5), slice(15.0));
     vec![("three-slices", frame(&[&a, &b, &c])), ("two-slices-unsorted", frame(&[&c, &b]))]
+}
+
+/// The first byte of a cache input that is a whole entry rather than a payload (`fuzz_targets/cache.rs`
+/// reads a byte below `CACHED_STAGES.len()` as the index of a stage, any other as a whole entry).
+const WHOLE_ENTRY: u8 = 0xFF;
+
+/// The cache entries of a run through the camera stage on [`bent_tube`], each as a whole entry and as
+/// its payload behind its stage's index. Not the small phantom's: its entries are 29 kB to 2 MB
+/// (8.5 MB in all), past libFuzzer's default 1 MiB input limit, and they ran at under 100 executions a
+/// second; these are a few kB to some 100 kB, with every section of every stage.
+fn cache_seeds() -> Result<Seeds> {
+    let out = std::env::temp_dir().join(format!("flyover-fuzz-cache-seeds-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::create_dir_all(&out)?;
+    let scan = out.join("bent-tube.nii");
+    write_nifti(&bent_tube()?, &scan)?;
+    let mut params = StageParams::default();
+    (params.render, params.coverage) = (None, None);
+    run_in_folder(&Input::File(scan), &params, &out, Stage::Camera, &mut |_| {})?;
+    let mut seeds = Vec::new();
+    for (index, stage) in CACHED_STAGES.iter().enumerate() {
+        let entry = std::fs::read(out.join("cache").join(format!("{stage}.bin")))?;
+        let payload = payload_of(&entry, stage)?;
+        let selector = u8::try_from(index).expect("a handful of stages");
+        seeds.push((format!("payload-{stage}"), [&[selector], payload].concat()));
+        seeds.push((format!("entry-{stage}"), [&[WHOLE_ENTRY], entry.as_slice()].concat()));
+    }
+    std::fs::remove_dir_all(&out)?;
+    Ok(seeds)
+}
+
+/// A 36 × 36 × 16 scan of 1 mm voxels: air (−1000 HU) in soft tissue (40 HU) along a quarter circle
+/// of radius 20 mm, 4 mm in radius: a lumen with a curved centerline and tissue all round it.
+fn bent_tube() -> Result<Volume<i16>> {
+    let centre = DVec3::new(8.0, 8.0, 8.0);
+    let arc: Vec<DVec3> = (0..=16)
+        .map(|s| {
+            let a = 0.1 + 1.37 * f64::from(s) / 16.0;
+            centre + DVec3::new(a.cos(), a.sin(), 0.0) * 20.0
+        })
+        .collect();
+    let near_arc = |p: DVec3| arc.iter().any(|q| q.distance(p) <= 4.0);
+    let geometry = Geometry::axis_aligned(DVec3::ZERO, DVec3::ONE)?;
+    Ok(Volume::from_fn([36, 36, 16], geometry, |[i, j, k]| {
+        if near_arc(DVec3::new(i as f64, j as f64, k as f64)) { -1000 } else { 40 }
+    })?)
+}
+
+/// The payload of an entry: what follows its header (`crates/pipeline/src/cache/mod.rs`: magic 8,
+/// version 4, name length 1, the name, key 32, payload length 8, checksum 32).
+fn payload_of<'a>(entry: &'a [u8], stage: &str) -> Result<&'a [u8]> {
+    let header = 8 + 4 + 1 + stage.len() + 32 + 8 + 32;
+    match entry.get(header..) {
+        Some(payload) => Ok(payload),
+        None => bail!("the {stage} entry is shorter than its header"),
+    }
 }

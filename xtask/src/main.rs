@@ -31,8 +31,8 @@ tasks:
   fetch-data            download the real test scans (TotalSegmentator 2.18.0 sdist, sha256-checked)
                         into data/totalsegmentator/; does nothing when they are there and intact
   fuzz [--target NAME] [--seconds N]
-                        the libFuzzer targets of fuzz/ (nifti, nrrd, metaimage, dicom; needs nightly
-                        and cargo-fuzz), each for N s (default 600), after rewriting fuzz/seeds/
+                        the libFuzzer targets of fuzz/ (nifti, nrrd, metaimage, dicom, cache; needs
+                        nightly and cargo-fuzz), each for N s (default 600), after rewriting fuzz/seeds/
   test                  the test suite: cargo test --workspace, then golden
   table1 [--out DIR]    the paper's Table 1 (coverage of fly-through and fly-over, antegrade /
                         retrograde / both) on three clinical phantoms, seeds 1-3, as Markdown and
