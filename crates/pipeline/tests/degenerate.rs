@@ -6,7 +6,7 @@
 
 mod support;
 
-use flyover_pipeline::{PipelineError, Run};
+use flyover_pipeline::{CoverageStageParams, PipelineError, Run};
 use flyover_volume::{Seed, Volume};
 use glam::DVec3;
 use serde_json::Value;
@@ -134,9 +134,27 @@ fn very_short_colon() {
     assert_finite_run("short", &result);
 }
 
+/// Fly-over coverage of a run, percent.
+fn fly_over_percent(run: &Run) -> f64 {
+    let coverage = serde_json::to_value(run.report.stages.coverage.as_ref().unwrap()).unwrap();
+    coverage["flyover"]["both"].as_f64().unwrap()
+}
+
+/// The deepest a point can lie along a view's axis and still count as seen, mm: one pixel of a square
+/// view of `side` pixels at `fov_deg` must cover at most `max_footprint_mm2` there, and a pixel's
+/// footprint grows with the depth squared, least fast for a surface facing the camera at the image's
+/// corners (`Camera::max_depth` in `crates/coverage/src/camera.rs`).
+fn deepest_resolved_mm(side: u32, fov_deg: f64, max_footprint_mm2: f64) -> f64 {
+    let tan_half = (fov_deg.to_radians() / 2.0).tan();
+    let pixel = 2.0 * tan_half / f64::from(side);
+    let corner = tan_half * 2f64.sqrt();
+    let cos_corner = 1.0 / (1.0 + corner * corner).sqrt();
+    (max_footprint_mm2 / cos_corner).sqrt() / pixel
+}
+
 #[test]
 fn self_touching_loop() {
-    // Most of a circle whose two ends meet: the lumen closes on itself.
+    // Most of a circle whose two ends meet: the lumen closes on itself into a ring.
     let c = DVec3::splat((SIDE / 2) as f64);
     let points: Vec<DVec3> = (0..=40)
         .map(|s| {
@@ -146,6 +164,40 @@ fn self_touching_loop() {
         .collect();
     let result = run_case("loop", scan(tube(&points, 4.5)), true, params());
     assert_finite_run("loop", &result);
+    let run = result.unwrap();
+
+    // A centerline is a shortest path between two points of the lumen, and no shortest path on a ring
+    // is longer than half of it (π · 14 mm ≈ 44 mm): the other half is beyond both ends.
+    let length = run.centerline.length_mm();
+    assert!(length < std::f64::consts::PI * 14.0 + 2.0, "{length} mm");
+    let ends = [0, run.centerline.len() - 1];
+    let at_ends = run.rings.points().iter().filter(|&&p| ends.contains(&(p as usize))).count();
+    assert!(
+        at_ends * 5 > run.mesh.triangle_count() * 2,
+        "the end points own the far half: {at_ends} of {} triangles",
+        run.mesh.triangle_count()
+    );
+    // So `Elevation::SpanHalf` lifts the end cameras until their views span the far half, and holds
+    // that over three smoothing deviations (30 mm), which is the whole path.
+    let raw = run.fly_over.raw_elevation_mm();
+    let middle = raw[raw.len() / 2];
+    assert!(raw[0] > 3.0 * middle && raw[raw.len() - 1] > 3.0 * middle, "raw elevations {raw:?}");
+    let lowest = run.fly_over.elevation_mm().iter().copied().fold(f64::INFINITY, f64::min);
+
+    // Every cut plane is the ring's own plane, so every point of a half lies at least the elevation
+    // deep in its cameras' views: past what the test's 24-pixel views resolve, hence 0 % exactly.
+    let coverage = params().coverage.unwrap();
+    let fov = run.fly_over.frames()[0].camera.fov_deg();
+    let deepest = deepest_resolved_mm(coverage.view_side, fov, coverage.coverage.max_footprint_mm2);
+    assert!(lowest > deepest, "cameras at {lowest} mm, {deepest} mm resolved");
+    assert_eq!(fly_over_percent(&run), 0.0);
+
+    // The default views (128 pixels) resolve that deep: the same cameras cover almost all of the ring.
+    let mut sharp = params();
+    sharp.coverage =
+        Some(CoverageStageParams { view_side: CoverageStageParams::default().view_side, ..coverage });
+    let run = run_case("loop-128", scan(tube(&points, 4.5)), true, sharp).unwrap();
+    assert!(fly_over_percent(&run) > 90.0, "{}", fly_over_percent(&run));
 }
 
 #[test]
