@@ -3,9 +3,10 @@
 //!
 //! An entry is `magic (8) | format version (u32) | stage name (u8 length, ASCII) | key (32) | payload
 //! length (u64) | SHA-256 of the payload (32) | payload`, all little-endian; the payload is a series of
-//! length-prefixed sections (see `codec`). Decoding checks every length against the bytes left before it
-//! allocates, and rebuilds every artifact through its validating constructor, so a corrupt or hostile
-//! entry is an [`EntryError`], never a panic or a trusted value. A stage never reads the cache: the
+//! length-prefixed sections (see `codec`). Decoding checks every length against the bytes left and every
+//! count against the [`DecodeLimits`] before it allocates, and rebuilds every artifact through its
+//! validating constructor, so a corrupt or hostile entry is an [`EntryError`], never a panic or a
+//! trusted value. A stage never reads the cache: the
 //! pipeline does, and recomputes whatever entry is missing, stale or corrupt.
 
 mod bytes;
