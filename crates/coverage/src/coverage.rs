@@ -307,6 +307,36 @@ impl ArcBin {
     }
 }
 
+// --- Rebuilding a bin from its parts (for the pipeline's cache) ---
+
+impl ArcBin {
+    /// A bin from its figures, as its getters give them: an arc interval `start_mm <= end_mm`, a
+    /// surface area `>= 0` and a seen area between 0 and it, all finite.
+    pub fn new(start_mm: f64, end_mm: f64, area_mm2: f64, seen_area_mm2: f64) -> Result<Self, CoverageError> {
+        let bad = |name, value, reason| Err(CoverageError::BadParameter { name, value, reason });
+        for (name, value) in [
+            ("ArcBin start_mm", start_mm),
+            ("ArcBin end_mm", end_mm),
+            ("ArcBin area_mm2", area_mm2),
+            ("ArcBin seen_area_mm2", seen_area_mm2),
+        ] {
+            if !value.is_finite() {
+                return bad(name, value, "must be finite");
+            }
+        }
+        if end_mm < start_mm {
+            return bad("ArcBin end_mm", end_mm, "must not lie before start_mm");
+        }
+        if area_mm2 < 0.0 {
+            return bad("ArcBin area_mm2", area_mm2, "must be >= 0");
+        }
+        if !(0.0..=area_mm2).contains(&seen_area_mm2) {
+            return bad("ArcBin seen_area_mm2", seen_area_mm2, "must lie within 0..=area_mm2");
+        }
+        Ok(Self { start_mm, end_mm, area_mm2, seen_area_mm2 })
+    }
+}
+
 /// How far two coverages of the same surface (typically the two methods on one navigation) disagree,
 /// percentage points.
 pub fn agreement_pp<'s>(a: &Coverage<'s>, b: &Coverage<'s>) -> Result<f64, CoverageError> {
@@ -398,5 +428,26 @@ mod tests {
         }
         eprintln!("{views} views, {seen} samples seen, {emptied} pixels left empty by the far plane");
         assert!(seen > 10_000 && emptied > 1_000, "{seen} samples seen, {emptied} pixels emptied");
+    }
+
+    #[test]
+    fn a_bin_is_rebuilt_from_its_figures_and_bad_figures_are_refused() {
+        let bin = ArcBin::new(10.0, 20.0, 5.0, 5.0).unwrap();
+        assert_eq!(
+            (bin.start_mm(), bin.end_mm(), bin.area_mm2(), bin.seen_area_mm2()),
+            (10.0, 20.0, 5.0, 5.0)
+        );
+        assert_eq!(ArcBin::new(3.0, 3.0, 0.0, 0.0).unwrap().percent(), None);
+        for (start, end, area, seen) in [
+            (20.0, 10.0, 1.0, 0.5),
+            (0.0, 1.0, -1.0, 0.0),
+            (0.0, 1.0, 1.0, 1.5),
+            (0.0, 1.0, 1.0, -0.1),
+            (f64::NAN, 1.0, 1.0, 0.0),
+            (0.0, f64::INFINITY, 1.0, 0.0),
+        ] {
+            let err = ArcBin::new(start, end, area, seen).unwrap_err();
+            assert!(matches!(err, CoverageError::BadParameter { .. }), "{err}");
+        }
     }
 }

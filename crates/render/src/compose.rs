@@ -2,6 +2,8 @@
 
 use image::RgbImage;
 
+use crate::RenderError;
+
 /// An 8-bit RGB image (row-major, `y` downwards), the output of shading and composition.
 pub type Image = RgbImage;
 
@@ -15,6 +17,20 @@ pub fn side_by_side(left: &Image, right: &Image) -> Image {
     out
 }
 
+// --- Rebuilding an image from its parts (for the pipeline's cache) ---
+
+/// An image of `width` × `height` pixels from its RGB bytes, row-major from the top-left (as
+/// `Image::as_raw` gives them); fails unless there are exactly three bytes per pixel.
+pub fn image_from_rgb(width: u32, height: u32, rgb: Vec<u8>) -> Result<Image, RenderError> {
+    let given = rgb.len();
+    let wrong_length = || RenderError::ImageLength { width, height, given };
+    let needed = (width as usize).checked_mul(height as usize).and_then(|n| n.checked_mul(3));
+    if needed != Some(given) {
+        return Err(wrong_length());
+    }
+    Image::from_raw(width, height, rgb).ok_or_else(wrong_length)
+}
+
 /// Copies `src` into `dst` with its top-left corner at `(x0, y0)`; `dst` must be large enough.
 fn paste(dst: &mut Image, src: &Image, x0: u32, y0: u32) {
     for (x, y, pixel) in src.enumerate_pixels() {
@@ -23,6 +39,7 @@ fn paste(dst: &mut Image, src: &Image, x0: u32, y0: u32) {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use image::Rgb;
@@ -39,5 +56,16 @@ mod tests {
         assert_eq!(both.get_pixel(4, 1), &Rgb([200, 100, 0]));
         assert_eq!(both.get_pixel(3, 2), &Rgb([200, 100, 0]));
         assert_eq!(both.get_pixel(3, 3), &Rgb([0, 0, 0]), "below the shorter image");
+    }
+
+    #[test]
+    fn an_image_rebuilt_from_its_bytes_is_the_same_and_a_wrong_length_is_refused() {
+        let image = Image::from_fn(3, 2, |x, y| Rgb([x as u8, y as u8, 7]));
+        assert_eq!(image_from_rgb(3, 2, image.as_raw().clone()), Ok(image.clone()));
+        for (w, h, len) in [(3, 2, 17), (3, 2, 19), (2, 3, 12), (u32::MAX, u32::MAX, 0)] {
+            let err = image_from_rgb(w, h, vec![0; len]).unwrap_err();
+            assert_eq!(err, RenderError::ImageLength { width: w, height: h, given: len });
+        }
+        assert!(image_from_rgb(0, 5, Vec::new()).is_ok(), "an empty image has no bytes");
     }
 }

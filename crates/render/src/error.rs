@@ -64,4 +64,14 @@ pub enum RenderError {
         /// Its value.
         value: f64,
     },
+    /// RGB bytes that are not three per pixel of the image's size.
+    #[error("an RGB image of {width} x {height} pixels needs 3 bytes a pixel, {given} bytes given")]
+    ImageLength {
+        /// Image width.
+        width: u32,
+        /// Image height.
+        height: u32,
+        /// Bytes given.
+        given: usize,
+    },
 }

@@ -66,7 +66,7 @@ mod summary;
 mod view;
 
 pub use cast::{Hit, IdBuffer, NO_HIT, cast, cast_pixel, cast_views, cast_within};
-pub use compose::{Image, side_by_side};
+pub use compose::{Image, image_from_rgb, side_by_side};
 pub use error::RenderError;
 pub use export::{
     ExportError, write_gif, write_gif_to, write_png, write_png_frames, write_png_to, write_views_json,
