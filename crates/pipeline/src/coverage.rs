@@ -42,6 +42,10 @@ impl Default for CoverageStageParams {
     }
 }
 
+/// The navigations an [`ArcProfile`] can be of, in the order the stage gives them.
+pub(crate) const PROFILE_NAVIGATIONS: [&str; 5] =
+    ["flyover", "flyover_90", "flythrough_antegrade", "flythrough_retrograde", "flythrough_both"];
+
 /// Coverage along the centerline for one navigation, for plots.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ArcProfile {
@@ -117,16 +121,11 @@ pub(crate) fn measure(
     });
     let both_through = antegrade.union(&retrograde)?;
     let flyover_union = flyover.union(&flyover_90)?;
-    let profiles = [
-        ("flyover", &flyover),
-        ("flyover_90", &flyover_90),
-        ("flythrough_antegrade", &antegrade),
-        ("flythrough_retrograde", &retrograde),
-        ("flythrough_both", &both_through),
-    ]
-    .into_iter()
-    .map(|(navigation, c)| Ok(ArcProfile { navigation, bins: c.along_centerline(params.arc_bin_mm)? }))
-    .collect::<Result<_, PipelineError>>()?;
+    let profiles = PROFILE_NAVIGATIONS
+        .into_iter()
+        .zip([&flyover, &flyover_90, &antegrade, &retrograde, &both_through])
+        .map(|(navigation, c)| Ok(ArcProfile { navigation, bins: c.along_centerline(params.arc_bin_mm)? }))
+        .collect::<Result<_, PipelineError>>()?;
     let report = coverage_report(&ReportInputs {
         // The fly-over's retrograde flight is its antegrade one (see above): both directions are it too.
         flyover: Directions { antegrade: &flyover, retrograde: &flyover, both: &flyover },

@@ -39,6 +39,9 @@ impl Default for RenderStageParams {
     }
 }
 
+/// The navigations a still frame can show, as [`Still::navigation`] names them.
+pub(crate) const STILL_NAVIGATIONS: [&str; 3] = ["flyover", "flythrough_antegrade", "flythrough_retrograde"];
+
 /// One still frame: which navigation, at which step of its path, and the image.
 #[derive(Clone, Debug)]
 pub struct Still {
@@ -79,9 +82,11 @@ pub struct RenderReport {
     pub rays_per_second: f64,
     /// The stage's wall time, shading included, s.
     pub seconds: f64,
-    /// Building the BVHs of the whole surface and of the halves, s: shared with the coverage stage.
+    /// Building the BVHs of the whole surface and of the halves in this run, s: shared with the coverage
+    /// stage (0 when both came from the cache and no BVH was needed).
     pub bvh_seconds: f64,
-    /// Always false: frames are not cached (nothing downstream reads them, and they are written out).
+    /// Whether the frames came from the cache (`seconds` is then the time to load them, and `rays` and
+    /// `rays_per_second` are those of the run that rendered them).
     pub cached: bool,
 }
 
@@ -113,12 +118,12 @@ pub(crate) fn render_frames(
     for at in evenly_spaced(pairs.len(), params.still_frames) {
         let (image, ids_summary) = fly_over_frame(pairs[at], params.frame_side)?;
         let centerline_index = pairs[at][0].centerline_index;
-        stills.push(Still { navigation: "flyover", centerline_index, image, ids_summary });
+        stills.push(Still { navigation: STILL_NAVIGATIONS[0], centerline_index, image, ids_summary });
     }
     let animation = evenly_spaced(pairs.len(), params.animation_frames)
         .map(|at| fly_over_frame(pairs[at], params.animation_side).map(|(image, _)| image))
         .collect::<Result<Vec<_>, _>>()?;
-    for (navigation, path) in ["flythrough_antegrade", "flythrough_retrograde"].into_iter().zip(fly_through) {
+    for (&navigation, path) in STILL_NAVIGATIONS[1..].iter().zip(fly_through) {
         let frames = path.frames();
         for at in evenly_spaced(frames.len(), params.still_frames) {
             let (image, ids_summary) = shot(whole, &frames[at], params.frame_side)?;

@@ -24,10 +24,11 @@ mod frames;
 mod outputs;
 mod report;
 
+use std::cell::OnceCell;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use cache::{Artifact, CacheError, Key, KeyChain, Lookup, Payload, Store};
+use cache::{Artifact, CacheError, Key, KeyChain, Lookup, MANIFEST_FILE, Manifest, Payload, Store};
 use flyover_camera::{CameraPath, Direction, FlyOverParams, FlyThroughParams};
 use flyover_centerline::{Centerline, CenterlineParams, DistanceField};
 use flyover_mesh::{MeshParams, SurfaceMesh};
@@ -39,11 +40,11 @@ use flyover_volume::{LumenMask, SegmentParams, Volume};
 
 pub use coverage::{ArcProfile, CoverageOutcome, CoverageStageParams};
 pub use frames::{RenderReport, RenderStageParams, Rendered, Still};
-use outputs::output_error;
 pub use outputs::write_outputs;
+use outputs::{Outputs, output_error};
 pub use report::{
-    CacheNote, CacheReport, CameraReport, CenterlineReport, InputReport, MeshReport, Report, RingsReport,
-    SegmentReport, SplitReport, StageReports, TruthError,
+    CacheNote, CacheReport, CameraReport, CenterlineReport, CoverageStageReport, InputReport, MeshReport,
+    Report, RingsReport, SegmentReport, SplitReport, StageReports, TruthError, comparable_report,
 };
 
 /// What the pipeline runs on.
@@ -296,6 +297,9 @@ pub struct FolderRun {
     pub stages: Vec<StageOutcome>,
     /// What the cache said: entries that were stale, corrupt or left-over files removed.
     pub cache_notes: Vec<CacheNote>,
+    /// The outputs left as they were (relative to the folder, `/`-separated): the manifest showed them
+    /// made from the same artifacts, and they still held the bytes written then.
+    pub kept_outputs: Vec<String>,
     /// The whole run, once it got as far as the cameras (earlier stops have no report).
     pub run: Option<Run>,
 }
@@ -311,7 +315,8 @@ pub fn run_stages_observed(
     params: &StageParams,
     observe: &mut dyn FnMut(StageEvent),
 ) -> Result<Run, PipelineError> {
-    let mut driver = Driver { folder: None, observe, outcomes: Vec::new(), notes: Vec::new() };
+    let mut driver =
+        Driver { folder: None, observe, outcomes: Vec::new(), notes: Vec::new(), kept: Vec::new() };
     let run = driver.run(input, params, Stage::Coverage)?;
     Ok(run.expect("a run up to the last stage reaches the cameras"))
 }
@@ -319,10 +324,13 @@ pub fn run_stages_observed(
 /// Runs the stages up to and including `until` in the folder `out`: each stage's artifact is taken from
 /// `out/cache` when an entry made from the same input and parameters is there and sound, and otherwise
 /// computed and stored there as soon as it is done; each stage's outputs are written as it finishes,
-/// and `report.json` last, once the run has reached the cameras. A stale or corrupt entry is recomputed
-/// and noted (in [`FolderRun::cache_notes`] and `report.json`'s `cache`); temporary files that a killed
-/// run left behind are removed first, and so is an earlier `report.json`, whose presence says the
-/// outputs beside it are complete.
+/// each followed by the outputs' manifest (`out/cache/outputs.json`), and `report.json` last, once the
+/// run has reached the cameras. An output is left as it is when the manifest shows it was made from the same
+/// artifacts (by their keys) and the file still holds the bytes written then ([`FolderRun::kept_outputs`]);
+/// one deleted or changed since is written anew. A stale or corrupt entry (or manifest) is recomputed and
+/// noted (in [`FolderRun::cache_notes`] and `report.json`'s `cache`); temporary files that a killed run
+/// left behind are removed first, and so is an earlier `report.json`, whose presence says the outputs
+/// beside it are complete.
 pub fn run_in_folder(
     input: &Input,
     params: &StageParams,
@@ -345,14 +353,22 @@ pub fn run_in_folder(
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(output_error(&report, &e)),
         _ => {}
     }
-    let mut driver = Driver { folder: Some((store, out)), observe, outcomes: Vec::new(), notes };
+    let manifest_path = store.dir().join(MANIFEST_FILE);
+    let manifest = Manifest::load(&manifest_path).unwrap_or_else(|problem| {
+        let (file, problem) =
+            (manifest_path.display().to_string(), format!("{problem}: every output rewritten"));
+        notes.push(CacheNote { stage: None, file, problem });
+        Manifest::default()
+    });
+    let folder = Folder { store, dir: out, manifest, manifest_path };
+    let mut driver = Driver { folder: Some(folder), observe, outcomes: Vec::new(), notes, kept: Vec::new() };
     let mut run = driver.run(input, params, until)?;
     let cache_notes = driver.notes;
     if let Some(run) = &mut run {
         run.report.cache = Some(CacheReport { notes: cache_notes.clone() });
         outputs::write_report(run, out)?;
     }
-    Ok(FolderRun { stages: driver.outcomes, cache_notes, run })
+    Ok(FolderRun { stages: driver.outcomes, cache_notes, kept_outputs: driver.kept, run })
 }
 
 /// Runs every stage in the folder `out_dir`, reusing and filling its cache ([`run_in_folder`]), and
@@ -366,10 +382,20 @@ pub fn run(input: &Input, params: &StageParams, out_dir: &Path) -> Result<Run, P
 /// outputs).
 struct Driver<'a> {
     /// The cache and the output folder, for a run in a folder.
-    folder: Option<(Store, &'a Path)>,
+    folder: Option<Folder<'a>>,
     observe: &'a mut dyn FnMut(StageEvent),
     outcomes: Vec<StageOutcome>,
     notes: Vec<CacheNote>,
+    /// The outputs left as they were.
+    kept: Vec<String>,
+}
+
+/// A run's output folder: its cache, and the manifest of the outputs in it.
+struct Folder<'a> {
+    store: Store,
+    dir: &'a Path,
+    manifest: Manifest,
+    manifest_path: PathBuf,
 }
 
 impl Driver<'_> {
@@ -397,7 +423,7 @@ impl Driver<'_> {
             |lumen| Artifact::Segment(lumen),
         )?;
         let segment = SegmentReport::new(&lumen, seconds, cached);
-        self.write(Stage::Segment, |dir| outputs::write_segment(dir, &source, &lumen))?;
+        self.write(Stage::Segment, keys.as_ref(), |out| outputs::write_segment(out, &source, &lumen))?;
         if until == Stage::Segment {
             return Ok(None);
         }
@@ -421,7 +447,7 @@ impl Driver<'_> {
             |(distance, centerline, _)| Artifact::Centerline { distance, centerline },
         )?;
         let centerline_report = CenterlineReport::new(&centerline, truth, distance_s, seconds, cached)?;
-        self.write(Stage::Centerline, |dir| outputs::write_centerline(dir, &centerline))?;
+        self.write(Stage::Centerline, keys.as_ref(), |out| outputs::write_centerline(out, &centerline))?;
         if until == Stage::Centerline {
             return Ok(None);
         }
@@ -438,7 +464,7 @@ impl Driver<'_> {
         )?;
         let mesh_report = MeshReport::new(&extraction, seconds, cached);
         let mesh = extraction.mesh;
-        self.write(Stage::Mesh, |dir| outputs::write_mesh(dir, &mesh))?;
+        self.write(Stage::Mesh, keys.as_ref(), |out| outputs::write_mesh(out, &mesh))?;
         if until == Stage::Mesh {
             return Ok(None);
         }
@@ -456,7 +482,7 @@ impl Driver<'_> {
             |rings| Artifact::Rings(rings),
         )?;
         let rings_report = RingsReport { stats: flyover_rings::stats(&rings), seconds, cached };
-        self.write(Stage::Rings, |dir| outputs::write_rings(dir, &mesh, &rings))?;
+        self.write(Stage::Rings, keys.as_ref(), |out| outputs::write_rings(out, &mesh, &rings))?;
         if until == Stage::Rings {
             return Ok(None);
         }
@@ -473,7 +499,7 @@ impl Driver<'_> {
             |halves| Artifact::Split(halves),
         )?;
         let split_report = SplitReport { stats: flyover_split::stats(&halves), seconds, cached };
-        self.write(Stage::Split, |dir| outputs::write_split(dir, &halves))?;
+        self.write(Stage::Split, keys.as_ref(), |out| outputs::write_split(out, &halves))?;
         if until == Stage::Split {
             return Ok(None);
         }
@@ -493,47 +519,93 @@ impl Driver<'_> {
             seconds,
             cached,
         };
-        self.write(Stage::Camera, |dir| outputs::write_cameras(dir, &fly_over, &fly_through))?;
+        self.write(Stage::Camera, keys.as_ref(), |out| outputs::write_cameras(out, &fly_over, &fly_through))?;
 
         let render = params.render.filter(|_| until >= Stage::Render);
         let coverage_params = params.coverage.filter(|_| until >= Stage::Coverage);
-        let (rendered, coverage) = if render.is_some() || coverage_params.is_some() {
+        // The BVHs take seconds on a large surface: built only for a stage that is computed. Whether one
+        // will be is known from the entries' headers; an entry that still turns out unusable has its
+        // stage build them when it needs them.
+        let scenes = OnceCell::new();
+        if self.will_compute(Stage::Render, render.is_some(), key(|k| &k.render))
+            || self.will_compute(Stage::Coverage, coverage_params.is_some(), key(|k| &k.coverage))
+        {
             (self.observe)(StageEvent::Started("scenes"));
-            let (scenes, seconds) = timed(|| Scenes::new(&mesh, &halves));
-            let scenes = Scenes { seconds, ..scenes? };
-            let rendered = render
-                .map(|p| {
-                    (self.observe)(StageEvent::Started("render"));
-                    let rendered = frames::render_frames(&scenes, &fly_over, &fly_through, &p)?;
-                    self.outcome(Stage::Render, rendered.report.seconds, false);
-                    self.write(Stage::Render, |dir| outputs::write_frames(&rendered, dir))?;
-                    Ok::<_, PipelineError>(rendered)
-                })
-                .transpose()?;
-            let inputs = coverage::CoverageInputs {
-                scenes: &scenes,
-                mesh: &mesh,
-                centerline: &centerline,
-                rings: &rings,
-                halves: &halves,
-                fly_over: &fly_over,
-                fly_through: &fly_through,
-                split: &params.split,
-                fly_over_params: &params.fly_over,
-                truth,
-            };
-            let coverage = coverage_params
-                .map(|p| {
-                    (self.observe)(StageEvent::Started("coverage"));
-                    let coverage = coverage::measure(&inputs, &p)?;
-                    self.outcome(Stage::Coverage, coverage.report.seconds, false);
-                    self.write(Stage::Coverage, |dir| outputs::write_coverage(dir, &mesh, &coverage))?;
-                    Ok::<_, PipelineError>(coverage)
-                })
-                .transpose()?;
-            (rendered, coverage)
-        } else {
-            (None, None)
+            scenes_of(&scenes, &mesh, &halves)?;
+        }
+        let bvh_seconds = || scenes.get().map_or(0.0, |s: &Scenes<'_>| s.seconds);
+
+        let rendered = render
+            .map(|p| {
+                let (mut rendered, seconds, cached) = self.stage(
+                    Stage::Render,
+                    key(|k| &k.render),
+                    || {
+                        frames::render_frames(
+                            scenes_of(&scenes, &mesh, &halves)?,
+                            &fly_over,
+                            &fly_through,
+                            &p,
+                        )
+                    },
+                    |payload| match payload {
+                        Payload::Render(rendered) => {
+                            fits_centerline(&rendered, &centerline).map(|()| rendered)
+                        }
+                        _ => Err(WRONG_PAYLOAD.to_owned()),
+                    },
+                    |rendered| Artifact::Render(rendered),
+                )?;
+                if cached {
+                    rendered.report.seconds = seconds;
+                    rendered.report.bvh_seconds = bvh_seconds();
+                }
+                self.write(Stage::Render, keys.as_ref(), |out| outputs::write_frames(out, &rendered))?;
+                Ok::<_, PipelineError>(rendered)
+            })
+            .transpose()?;
+
+        let coverage = coverage_params
+            .map(|p| {
+                let (mut coverage, seconds, cached) = self.stage(
+                    Stage::Coverage,
+                    key(|k| &k.coverage),
+                    || {
+                        let inputs = coverage::CoverageInputs {
+                            scenes: scenes_of(&scenes, &mesh, &halves)?,
+                            mesh: &mesh,
+                            centerline: &centerline,
+                            rings: &rings,
+                            halves: &halves,
+                            fly_over: &fly_over,
+                            fly_through: &fly_through,
+                            split: &params.split,
+                            fly_over_params: &params.fly_over,
+                            truth,
+                        };
+                        coverage::measure(&inputs, &p)
+                    },
+                    |payload| match payload {
+                        Payload::Coverage(outcome) => fits_mesh(&outcome, &mesh).map(|()| outcome),
+                        _ => Err(WRONG_PAYLOAD.to_owned()),
+                    },
+                    |coverage| Artifact::Coverage(coverage),
+                )?;
+                if cached {
+                    coverage.report.seconds = seconds;
+                }
+                self.write(Stage::Coverage, keys.as_ref(), |out| {
+                    outputs::write_coverage(out, &mesh, &coverage)
+                })?;
+                Ok::<_, PipelineError>((coverage, cached))
+            })
+            .transpose()?;
+        let (coverage, coverage_report) = match coverage {
+            Some((c, cached)) => {
+                let report = CoverageStageReport { figures: c.report.clone(), cached };
+                (Some(c), Some(report))
+            }
+            None => (None, None),
         };
 
         let stages = StageReports {
@@ -544,7 +616,7 @@ impl Driver<'_> {
             split: split_report,
             camera: camera_report,
             render: rendered.as_ref().map(|r| r.report),
-            coverage: coverage.as_ref().map(|c| c.report.clone()),
+            coverage: coverage_report,
         };
         let report = Report { input: input_report, stages, cache: None };
         Ok(Some(Run {
@@ -577,7 +649,7 @@ impl Driver<'_> {
         let name = stage.name();
         (self.observe)(StageEvent::Started(name));
         let started = Instant::now();
-        let store = self.folder.as_ref().map(|(store, _)| store);
+        let store = self.folder.as_ref().map(|f| &f.store);
         if let (Some(store), Some(key)) = (store, key) {
             let unusable = match store.lookup(name, key) {
                 Lookup::Missing => None,
@@ -602,7 +674,7 @@ impl Driver<'_> {
         let started = Instant::now();
         let computed = compute()?;
         let seconds = started.elapsed().as_secs_f64();
-        if let (Some(store), Some(key)) = (self.folder.as_ref().map(|(store, _)| store), key) {
+        if let (Some(store), Some(key)) = (self.folder.as_ref().map(|f| &f.store), key) {
             store.save(key, &artifact(&computed))?;
         }
         self.outcome(stage, seconds, false);
@@ -613,18 +685,31 @@ impl Driver<'_> {
         self.outcomes.push(StageOutcome { stage, cached, seconds });
     }
 
-    /// In a folder, writes the outputs of `stage`.
+    /// Whether `stage`, when it `runs`, will be computed rather than loaded: always in memory, and in a
+    /// folder unless the cache's entry for it was made under `key` (by its header).
+    fn will_compute(&self, stage: Stage, runs: bool, key: Option<&Key>) -> bool {
+        runs && match (&self.folder, key) {
+            (Some(folder), Some(key)) => !folder.store.holds(stage.name(), key),
+            _ => true,
+        }
+    }
+
+    /// In a folder, writes the outputs of `stage`, keeping those the manifest shows current under `keys`,
+    /// then saves the manifest if that changed it.
     fn write(
         &mut self,
         stage: Stage,
-        write: impl FnOnce(&Path) -> Result<(), PipelineError>,
+        keys: Option<&KeyChain>,
+        write: impl FnOnce(&mut Outputs<'_>) -> Result<(), PipelineError>,
     ) -> Result<(), PipelineError> {
-        match &self.folder {
-            Some((_, dir)) => {
+        match (&mut self.folder, keys) {
+            (Some(folder), Some(keys)) => {
                 (self.observe)(StageEvent::Writing(stage.name()));
-                write(dir)
+                write(&mut Outputs::keeping(folder.dir, &mut folder.manifest, keys, &mut self.kept))?;
+                let path = &folder.manifest_path;
+                folder.manifest.save_if_changed(path).map_err(|e| output_error(path, &e))
             }
-            None => Ok(()),
+            _ => Ok(()),
         }
     }
 }
@@ -632,6 +717,28 @@ impl Driver<'_> {
 /// What a rebuild says when an entry holds another stage's payload (the name in its header is checked
 /// first, so only a bug makes this).
 const WRONG_PAYLOAD: &str = "the entry holds another stage's artifact";
+
+/// Whether loaded frames belong to this centerline (each is at one of its points).
+fn fits_centerline(rendered: &Rendered, centerline: &Centerline) -> Result<(), String> {
+    match rendered.stills.iter().find(|s| s.centerline_index >= centerline.len()) {
+        Some(s) => {
+            Err(format!("a frame at point {} of a {}-point centerline", s.centerline_index, centerline.len()))
+        }
+        None => Ok(()),
+    }
+}
+
+/// Whether a loaded coverage colours this surface (one colour per triangle).
+fn fits_mesh(outcome: &CoverageOutcome, mesh: &SurfaceMesh) -> Result<(), String> {
+    let triangles = mesh.triangle_count();
+    match [outcome.flyover_colors.len(), outcome.flythrough_colors.len()]
+        .into_iter()
+        .find(|&n| n != triangles)
+    {
+        Some(n) => Err(format!("{n} colours for a surface of {triangles} triangles")),
+        None => Ok(()),
+    }
+}
 
 /// Whether a mask lies on the scan's grid.
 fn same_grid(mask: &Volume<u8>, scan: &Volume<i16>) -> bool {
@@ -661,15 +768,20 @@ pub(crate) struct Scenes<'m> {
     seconds: f64,
 }
 
-impl<'m> Scenes<'m> {
-    fn new(mesh: &'m SurfaceMesh, halves: &'m Halves) -> Result<Self, PipelineError> {
-        let [h1, h2] = halves.halves();
-        Ok(Self {
-            whole: Scene::new(mesh)?,
-            halves: [Scene::new(h1.mesh())?, Scene::new(h2.mesh())?],
-            seconds: 0.0,
-        })
+/// The scenes in `cell`, built (and timed) there on first use.
+fn scenes_of<'c, 'm>(
+    cell: &'c OnceCell<Scenes<'m>>,
+    mesh: &'m SurfaceMesh,
+    halves: &'m Halves,
+) -> Result<&'c Scenes<'m>, PipelineError> {
+    if let Some(scenes) = cell.get() {
+        return Ok(scenes);
     }
+    let started = Instant::now();
+    let [h1, h2] = halves.halves();
+    let (whole, halves) = (Scene::new(mesh)?, [Scene::new(h1.mesh())?, Scene::new(h2.mesh())?]);
+    let seconds = started.elapsed().as_secs_f64();
+    Ok(cell.get_or_init(|| Scenes { whole, halves, seconds }))
 }
 
 /// Runs `f`, returning its result and its wall time in seconds.

@@ -128,7 +128,27 @@ pub struct StageReports {
     pub render: Option<RenderReport>,
     /// Coverage of every navigation, the paper's Table 1 rows and more (absent when not measured).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub coverage: Option<CoverageReport>,
+    pub coverage: Option<CoverageStageReport>,
+}
+
+/// `stages.coverage`: the coverage crate's figures plus whether they came from the cache.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CoverageStageReport {
+    /// Figures (`seconds` is the time to load them when they came from the cache).
+    #[serde(flatten)]
+    pub figures: CoverageReport,
+    /// Whether the coverage came from the cache.
+    pub cached: bool,
+}
+
+/// The figures are read as the coverage crate's report wherever one is expected; the wrapper only adds
+/// where they came from.
+impl std::ops::Deref for CoverageStageReport {
+    type Target = CoverageReport;
+
+    fn deref(&self) -> &CoverageReport {
+        &self.figures
+    }
 }
 
 /// `stages.rings`: the rings crate's figures plus the time.
@@ -314,4 +334,25 @@ impl MeshReport {
             cached,
         }
     }
+}
+
+/// `report.json`'s text as a value without what differs between runs of the same inputs and parameters:
+/// timings (keys ending in `seconds`, and `rays_per_second`), the `cached` flags and the `cache` notes.
+/// Two runs computed the same things exactly when their comparable reports are equal, whichever stages
+/// came from a cache.
+pub fn comparable_report(report_json: &str) -> Result<serde_json::Value, serde_json::Error> {
+    fn strip(v: &mut serde_json::Value) {
+        if let Some(map) = v.as_object_mut() {
+            map.retain(|k, _| !(k.ends_with("seconds") || k == "cached" || k == "rays_per_second"));
+            map.values_mut().for_each(strip);
+        } else if let Some(list) = v.as_array_mut() {
+            list.iter_mut().for_each(strip);
+        }
+    }
+    let mut report: serde_json::Value = serde_json::from_str(report_json)?;
+    if let Some(map) = report.as_object_mut() {
+        map.remove("cache");
+    }
+    strip(&mut report);
+    Ok(report)
 }

@@ -2,11 +2,16 @@
 //! corrupt, truncated or garbled entries are refused (recomputed in a run), never trusted or panicked on.
 #![allow(clippy::unwrap_used)]
 
+use std::collections::BTreeMap;
+use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
+use std::time::SystemTime;
 
 use flyover_phantom::{PhantomParams, Preset};
 use flyover_pipeline::cache::{CACHED_STAGES, decode_entry};
-use flyover_pipeline::{FolderRun, Input, RenderStageParams, Run, Stage, StageParams, run_in_folder};
+use flyover_pipeline::{
+    CoverageStageParams, FolderRun, Input, RenderStageParams, Run, Stage, StageParams, run_in_folder,
+};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
@@ -29,6 +34,12 @@ fn params() -> StageParams {
     p
 }
 
+/// [`params`] with a small coverage stage too: every stage runs.
+fn every_stage() -> StageParams {
+    let coverage = CoverageStageParams { view_side: 24, agreement_stride: 25, ..Default::default() };
+    StageParams { coverage: Some(coverage), ..params() }
+}
+
 fn fresh_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("flyover-cache-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -45,19 +56,7 @@ fn cached(folder: &FolderRun) -> Vec<(&'static str, bool)> {
 
 /// `report.json` without what may differ between equal runs: timings, `cached` flags, the cache notes.
 fn comparable_report(dir: &Path) -> Value {
-    fn strip(v: &mut Value) {
-        if let Some(map) = v.as_object_mut() {
-            map.retain(|k, _| !(k.ends_with("seconds") || k == "cached" || k == "rays_per_second"));
-            map.values_mut().for_each(strip);
-        } else if let Some(list) = v.as_array_mut() {
-            list.iter_mut().for_each(strip);
-        }
-    }
-    let mut report: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    report.as_object_mut().unwrap().remove("cache");
-    strip(&mut report);
-    report
+    flyover_pipeline::comparable_report(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
 }
 
 fn assert_same_artifacts(a: &Run, b: &Run) {
@@ -73,16 +72,16 @@ fn assert_same_artifacts(a: &Run, b: &Run) {
 #[test]
 fn a_rerun_with_other_camera_options_reuses_the_geometry_and_matches_a_fresh_run() {
     let (dir, fresh) = (fresh_dir("fov"), fresh_dir("fov-fresh"));
-    let first = run_in(&dir, &params());
+    let first = run_in(&dir, &every_stage());
     assert!(first.stages.iter().all(|o| !o.cached), "{:?}", cached(&first));
     for stage in CACHED_STAGES {
         assert!(dir.join("cache").join(format!("{stage}.bin")).is_file(), "{stage}.bin missing");
     }
-    let again = run_in(&dir, &params());
+    let again = run_in(&dir, &every_stage());
     assert_same_artifacts(first.run.as_ref().unwrap(), again.run.as_ref().unwrap());
     assert!(again.cache_notes.is_empty(), "{:?}", again.cache_notes);
 
-    let mut wider = params();
+    let mut wider = every_stage();
     wider.fly_over.fov_deg = 70.0;
     wider.fly_through.fov_deg = 70.0;
     let rerun = run_in(&dir, &wider);
@@ -94,14 +93,19 @@ fn a_rerun_with_other_camera_options_reuses_the_geometry_and_matches_a_fresh_run
         ("split", true),
         ("camera", false),
         ("render", false),
+        ("coverage", false),
     ];
     assert_eq!(cached(&rerun), expected);
-    assert_eq!(rerun.cache_notes.len(), 1, "the camera entry was stale: {:?}", rerun.cache_notes);
+    let stale: Vec<_> = rerun.cache_notes.iter().map(|n| n.stage.unwrap()).collect();
+    assert_eq!(stale, ["camera", "render", "coverage"], "{:?}", rerun.cache_notes);
     let report: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["stages"]["mesh"]["cached"], true);
     assert_eq!(report["stages"]["camera"]["cached"], false);
     assert_eq!(report["cache"]["notes"][0]["stage"], "camera");
+    let kept = ["volume.nii.gz", "truth.json", "mask.nii.gz", "colon.stl", "colon.glb", "halves.glb"];
+    assert!(kept.iter().all(|k| rerun.kept_outputs.iter().any(|n| n == k)), "{:?}", rerun.kept_outputs);
+    assert!(!rerun.kept_outputs.iter().any(|n| n.starts_with("camera") || n.starts_with("frames/")));
 
     let scratch = run_in(&fresh, &wider);
     assert!(scratch.stages.iter().all(|o| !o.cached));
@@ -114,9 +118,8 @@ fn a_rerun_with_other_camera_options_reuses_the_geometry_and_matches_a_fresh_run
 #[test]
 fn a_changed_threshold_invalidates_every_entry() {
     let dir = fresh_dir("threshold");
-    let geometry = StageParams { render: None, ..params() };
-    run_in(&dir, &geometry);
-    let mut other = geometry.clone();
+    run_in(&dir, &every_stage());
+    let mut other = every_stage();
     other.segment.threshold_hu = -750.0;
     let rerun = run_in(&dir, &other);
     assert!(rerun.stages.iter().all(|o| !o.cached), "{:?}", cached(&rerun));
@@ -126,6 +129,7 @@ fn a_changed_threshold_invalidates_every_entry() {
         "every entry was stale: {:?}",
         rerun.cache_notes
     );
+    assert_eq!(rerun.kept_outputs, ["volume.nii.gz", "truth.json"], "only what the scan alone makes is kept");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -159,7 +163,7 @@ fn a_corrupted_entry_is_reported_and_recomputed() {
 #[test]
 fn truncated_and_garbled_entries_are_errors_not_panics() {
     let dir = fresh_dir("garbled");
-    run_in_folder(&input(), &StageParams::geometry_only(), &dir, Stage::Camera, &mut |_| {}).unwrap();
+    run_in(&dir, &every_stage());
     for stage in CACHED_STAGES {
         let bytes = std::fs::read(dir.join("cache").join(format!("{stage}.bin"))).unwrap();
         let entry = decode_entry(&bytes).unwrap();
@@ -226,5 +230,102 @@ fn subcommand_stops_write_their_entries_and_outputs_only() {
     assert_eq!(cached(&camera), expected);
     let report = std::fs::read_to_string(dir.join("report.json")).unwrap();
     assert!(!report.contains("\"render\""), "{report}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every output file under `dir` but `report.json` and the cache, with what says whether it was written
+/// again (its inode and mtime: an atomic write makes a new file) and its bytes.
+fn outputs(dir: &Path) -> BTreeMap<String, (u64, SystemTime, Vec<u8>)> {
+    fn walk(dir: &Path, root: &Path, out: &mut BTreeMap<String, (u64, SystemTime, Vec<u8>)>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.strip_prefix(root).unwrap().to_str().unwrap().to_owned();
+            if path.is_dir() {
+                if name != "cache" {
+                    walk(&path, root, out);
+                }
+            } else if name != "report.json" {
+                let meta = std::fs::metadata(&path).unwrap();
+                out.insert(name, (meta.ino(), meta.modified().unwrap(), std::fs::read(&path).unwrap()));
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+fn sorted(names: &[String]) -> Vec<String> {
+    let mut names = names.to_vec();
+    names.sort();
+    names
+}
+
+#[test]
+fn an_unchanged_rerun_loads_every_stage_and_leaves_every_output_but_the_report() {
+    let dir = fresh_dir("unchanged");
+    let first = run_in(&dir, &every_stage());
+    assert!(first.kept_outputs.is_empty() && first.stages.iter().all(|o| !o.cached));
+    let (first_report, written) = (comparable_report(&dir), outputs(&dir));
+    assert!(written.contains_key("coverage.glb") && written.contains_key("volume.nii.gz"));
+    assert!(dir.join("cache/outputs.json").is_file());
+
+    let again = run_in(&dir, &every_stage());
+    let names: Vec<&str> = Stage::ALL.iter().map(|s| s.name()).collect();
+    assert_eq!(cached(&again), names.iter().map(|&n| (n, true)).collect::<Vec<_>>());
+    assert!(again.cache_notes.is_empty(), "{:?}", again.cache_notes);
+    assert_eq!(outputs(&dir), written, "no output was written again");
+    assert_eq!(sorted(&again.kept_outputs), written.keys().cloned().collect::<Vec<_>>());
+    assert_eq!(comparable_report(&dir), first_report, "the report of a fully cached run is the same");
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["stages"]["render"]["cached"], true);
+    assert_eq!(report["stages"]["coverage"]["cached"], true);
+    assert_eq!(report["stages"]["render"]["bvh_seconds"], 0.0, "no BVH was built");
+    assert_same_artifacts(first.run.as_ref().unwrap(), again.run.as_ref().unwrap());
+    let (a, b) = (first.run.as_ref().unwrap(), again.run.as_ref().unwrap());
+    let (ra, rb) = (a.rendered.as_ref().unwrap(), b.rendered.as_ref().unwrap());
+    assert!(
+        ra.stills.iter().zip(&rb.stills).all(|(x, y)| x.image == y.image && x.ids_summary == y.ids_summary)
+    );
+    let (ca, cb) = (a.coverage.as_ref().unwrap(), b.coverage.as_ref().unwrap());
+    assert_eq!(
+        (&ca.flyover_colors, &ca.profiles, &ca.summaries),
+        (&cb.flyover_colors, &cb.profiles, &cb.summaries)
+    );
+
+    // One output deleted and one edited: just those two are written again, as they were.
+    let still = written.keys().find(|n| n.starts_with("frames/")).unwrap().clone();
+    std::fs::remove_file(dir.join("colon.stl")).unwrap();
+    std::fs::write(dir.join(&still), b"edited by hand").unwrap();
+    let third = run_in(&dir, &every_stage());
+    let after = outputs(&dir);
+    for (name, (inode, mtime, bytes)) in &written {
+        let (new_inode, new_mtime, new_bytes) = &after[name];
+        assert_eq!(new_bytes, bytes, "{name} holds what it held");
+        let rewritten = name == "colon.stl" || *name == still;
+        assert_eq!((new_inode, new_mtime) != (inode, mtime), rewritten, "{name} rewritten: {rewritten}");
+        assert_eq!(third.kept_outputs.contains(name), !rewritten, "{name}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn changed_coverage_options_recompute_only_coverage_and_rewrite_only_its_outputs() {
+    let dir = fresh_dir("coverage-options");
+    run_in(&dir, &every_stage());
+    let written = outputs(&dir);
+    let mut finer = every_stage();
+    finer.coverage.as_mut().unwrap().arc_bin_mm = 5.0;
+    let rerun = run_in(&dir, &finer);
+    let fresh: Vec<_> = rerun.stages.iter().filter(|o| !o.cached).map(|o| o.stage).collect();
+    assert_eq!(fresh, [Stage::Coverage]);
+    let coverage_outputs = ["coverage.glb", "coverage_flythrough.glb", "coverage_along.csv"];
+    let kept: Vec<String> =
+        written.keys().filter(|n| !coverage_outputs.contains(&n.as_str())).cloned().collect();
+    assert_eq!(sorted(&rerun.kept_outputs), kept, "all but the coverage outputs kept");
+    let after = outputs(&dir);
+    assert_ne!(after["coverage_along.csv"].2, written["coverage_along.csv"].2, "finer bins");
+    assert_eq!(after["coverage.glb"].2, written["coverage.glb"].2, "the same colours, written again");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -40,11 +40,13 @@ fn small_phantom_outputs_read_back_aligned() {
         assert!(std::fs::metadata(dir.join(name)).unwrap().len() > 1000, "{name} holds a mesh");
     }
 
-    // Coverage: exactly the keys, the paper's Table 1 shape, and the files that show it.
+    // Coverage: exactly the keys (and `cached`, as every stage has), the paper's Table 1 shape,
+    // and the files that show it.
     let coverage = &report["stages"]["coverage"];
     let mut keys: Vec<&str> = coverage.as_object().unwrap().keys().map(|k| k.as_str()).collect();
     keys.sort_unstable();
     let expected = [
+        "cached",
         "flyover",
         "flyover_union_0_90",
         "flythrough",

@@ -6,11 +6,19 @@
 //! voxels (its layout follows from the mask), then the centerline's points. mesh: positions, normals,
 //! triangles, dropped pieces. rings: each triangle's centerline point, the guard's counts. split: each
 //! half's mesh and source triangles, the ring areas, the cut's counts (planes and normals follow from the
-//! centerline). camera: the fly-over and both fly-through paths.
+//! centerline). camera: the fly-over and both fly-through paths. render: the casting's figures, every still
+//! (navigation, centerline point, ID-buffer summary, RGB pixels) and every animation frame. coverage: the
+//! report's figures (its time excepted), both colourings as one palette index per triangle, the arc
+//! profiles and the golden summaries.
 
 use flyover_camera::{Camera, CameraPath, Direction, Frame, Navigation, View};
 use flyover_centerline::{Centerline, CenterlinePoint, DistanceField};
+use flyover_coverage::{
+    ArcBin, CoverageReport, DirectionPercents, FLAGGED_COLOR, PatchReport, PolypFractions, PolypReport,
+    SEEN_COLOR, UNSEEN_COLOR,
+};
 use flyover_mesh::{DroppedPieces, Extraction, SurfaceMesh};
+use flyover_render::Image;
 use flyover_rings::{GuardCounts, Rings};
 use flyover_split::{Cut, Half, Halves};
 use flyover_volume::{AirComponent, Geometry, IndexBox, LumenMask, MAX_VOXELS, Volume};
@@ -18,6 +26,9 @@ use glam::{DMat3, DVec3};
 
 use super::EntryError;
 use super::bytes::{Reader, Writer};
+use crate::coverage::PROFILE_NAVIGATIONS;
+use crate::frames::STILL_NAVIGATIONS;
+use crate::{ArcProfile, CoverageOutcome, RenderReport, Rendered, Still};
 
 /// A stage's artifact, borrowed from a run to be stored.
 pub(crate) enum Artifact<'a> {
@@ -33,6 +44,10 @@ pub(crate) enum Artifact<'a> {
     Split(&'a Halves),
     /// The camera paths.
     Camera { fly_over: &'a CameraPath, fly_through: &'a [CameraPath; 2] },
+    /// The frames.
+    Render(&'a Rendered),
+    /// What the coverage stage leaves.
+    Coverage(&'a CoverageOutcome),
 }
 
 impl Artifact<'_> {
@@ -45,6 +60,8 @@ impl Artifact<'_> {
             Artifact::Rings(_) => "rings",
             Artifact::Split(_) => "split",
             Artifact::Camera { .. } => "camera",
+            Artifact::Render(_) => "render",
+            Artifact::Coverage(_) => "coverage",
         }
     }
 }
@@ -83,6 +100,12 @@ pub enum Payload {
         /// The fly-throughs, antegrade then retrograde.
         fly_through: [CameraPath; 2],
     },
+    /// `render`: the frames; the report's times are zero (the run that loads them sets them) and it is
+    /// marked cached.
+    Render(Rendered),
+    /// `coverage`: the report (its time zero), the colourings, the profiles and the summaries; the
+    /// colourings' length is checked against the mesh by the run.
+    Coverage(CoverageOutcome),
 }
 
 pub(crate) fn encode_payload(artifact: &Artifact<'_>) -> Vec<u8> {
@@ -123,6 +146,8 @@ pub(crate) fn encode_payload(artifact: &Artifact<'_>) -> Vec<u8> {
                 w.section(|w| put_path(w, path));
             }
         }
+        Artifact::Render(rendered) => put_rendered(&mut w, rendered),
+        Artifact::Coverage(outcome) => put_coverage(&mut w, outcome),
     }
     w.into_bytes()
 }
@@ -199,6 +224,8 @@ pub(crate) fn decode_payload(stage: &str, bytes: &[u8]) -> Result<Payload, Entry
             }
             Payload::Camera { fly_over, fly_through }
         }
+        "render" => Payload::Render(get_rendered(&mut r)?),
+        "coverage" => Payload::Coverage(get_coverage(&mut r)?),
         other => return Err(EntryError::UnknownStage(other.to_owned())),
     };
     r.finish("the last section")?;
@@ -434,6 +461,235 @@ fn get_path(r: &mut Reader<'_>) -> Result<CameraPath, EntryError> {
     let elevation = r.list(8, "elevations", |r| r.f64("elevation"))?;
     let raw = r.list(8, "raw elevations", |r| r.f64("raw elevation"))?;
     CameraPath::from_parts(navigation, frames, step, elevation, raw).map_err(|e| invalid("camera path", e))
+}
+
+/// Bytes of any length: the length, then the bytes.
+fn put_blob(w: &mut Writer, bytes: &[u8]) {
+    w.usize(bytes.len());
+    w.bytes(bytes);
+}
+
+fn get_blob<'a>(r: &mut Reader<'a>, what: &'static str) -> Result<&'a [u8], EntryError> {
+    let len = r.usize(what)?;
+    r.take(len, what)
+}
+
+fn get_text(r: &mut Reader<'_>, what: &'static str) -> Result<String, EntryError> {
+    let bytes = get_blob(r, what)?;
+    String::from_utf8(bytes.to_vec()).map_err(|e| invalid(what, e))
+}
+
+/// The index of `name` in `names` (a name the pipeline itself gave, so always there).
+fn name_tag(names: &[&str], name: &str) -> u8 {
+    let at = names.iter().position(|n| *n == name).expect("the pipeline names only these");
+    u8::try_from(at).expect("the tables are short")
+}
+
+fn get_name(
+    r: &mut Reader<'_>,
+    names: &[&'static str],
+    what: &'static str,
+) -> Result<&'static str, EntryError> {
+    let tag = r.u8(what)?;
+    names.get(usize::from(tag)).copied().ok_or_else(|| invalid(what, format!("unknown tag {tag}")))
+}
+
+fn put_image(w: &mut Writer, image: &Image) {
+    w.u32(image.width());
+    w.u32(image.height());
+    put_blob(w, image.as_raw());
+}
+
+fn get_image(r: &mut Reader<'_>) -> Result<Image, EntryError> {
+    let (width, height) = (r.u32("image width")?, r.u32("image height")?);
+    let rgb = get_blob(r, "image pixels")?.to_vec();
+    flyover_render::image_from_rgb(width, height, rgb).map_err(|e| invalid("image", e))
+}
+
+fn put_rendered(w: &mut Writer, rendered: &Rendered) {
+    w.section(|w| {
+        w.u64(rendered.report.rays);
+        w.f64(rendered.report.rays_per_second);
+        w.u32(rendered.animation_delay_ms);
+    });
+    w.section(|w| {
+        w.list(&rendered.stills, |w, still| {
+            w.u8(name_tag(&STILL_NAVIGATIONS, still.navigation));
+            w.usize(still.centerline_index);
+            put_blob(w, still.ids_summary.as_bytes());
+            put_image(w, &still.image);
+        })
+    });
+    w.section(|w| w.list(&rendered.animation, put_image));
+}
+
+fn get_rendered(r: &mut Reader<'_>) -> Result<Rendered, EntryError> {
+    let mut s = r.section("render figures")?;
+    let (rays, rays_per_second) = (s.u64("rays")?, s.f64("rays per second")?);
+    let animation_delay_ms = s.u32("animation delay")?;
+    s.finish("render figures")?;
+    if !(rays_per_second.is_finite() && rays_per_second >= 0.0) {
+        return Err(invalid("rays per second", format!("{rays_per_second} is not a rate")));
+    }
+    let mut s = r.section("stills")?;
+    let stills = s.list(33, "stills", |r| {
+        Ok(Still {
+            navigation: get_name(r, &STILL_NAVIGATIONS, "still navigation")?,
+            centerline_index: r.usize("still centerline index")?,
+            ids_summary: get_text(r, "still ID summary")?,
+            image: get_image(r)?,
+        })
+    })?;
+    s.finish("stills")?;
+    let mut s = r.section("animation")?;
+    let animation = s.list(16, "animation frames", get_image)?;
+    s.finish("animation")?;
+    let report = RenderReport {
+        stills: stills.len(),
+        animation_frames: animation.len(),
+        rays,
+        rays_per_second,
+        seconds: 0.0,
+        bvh_seconds: 0.0,
+        cached: true,
+    };
+    Ok(Rendered { stills, animation, animation_delay_ms, report })
+}
+
+/// The colours of a coverage colouring, by palette index.
+const COVERAGE_PALETTE: [[u8; 4]; 3] = [SEEN_COLOR, UNSEEN_COLOR, FLAGGED_COLOR];
+
+fn put_colors(w: &mut Writer, colors: &[[u8; 4]]) {
+    let tag = |c: &[u8; 4]| COVERAGE_PALETTE.iter().position(|p| p == c);
+    let tags: Vec<u8> =
+        colors.iter().map(|c| tag(c).expect("coverage_colors uses only its palette") as u8).collect();
+    put_blob(w, &tags);
+}
+
+fn get_colors(r: &mut Reader<'_>) -> Result<Vec<[u8; 4]>, EntryError> {
+    let tags = get_blob(r, "coverage colours")?;
+    let color = |&t: &u8| COVERAGE_PALETTE.get(usize::from(t)).copied();
+    tags.iter()
+        .map(|t| color(t).ok_or_else(|| invalid("coverage colour", format!("unknown palette index {t}"))))
+        .collect()
+}
+
+fn put_percents(w: &mut Writer, d: &DirectionPercents) {
+    w.f64s(&[d.antegrade, d.retrograde, d.both]);
+}
+
+/// A value that must be finite and within `range`.
+fn get_within(
+    r: &mut Reader<'_>,
+    range: std::ops::RangeInclusive<f64>,
+    what: &'static str,
+) -> Result<f64, EntryError> {
+    let v = r.f64(what)?;
+    if !range.contains(&v) {
+        return Err(invalid(what, format!("{v} is outside {range:?}")));
+    }
+    Ok(v)
+}
+
+fn get_percents(r: &mut Reader<'_>, what: &'static str) -> Result<DirectionPercents, EntryError> {
+    let mut percent = || get_within(r, 0.0..=100.0, what);
+    Ok(DirectionPercents { antegrade: percent()?, retrograde: percent()?, both: percent()? })
+}
+
+/// A finite value (a position or an arc length).
+fn get_finite(r: &mut Reader<'_>, what: &'static str) -> Result<f64, EntryError> {
+    get_within(r, f64::MIN..=f64::MAX, what)
+}
+
+fn put_coverage(w: &mut Writer, outcome: &CoverageOutcome) {
+    let report = &outcome.report;
+    w.section(|w| {
+        put_percents(w, &report.flyover);
+        put_percents(w, &report.flythrough);
+        w.f64(report.flyover_union_0_90);
+        w.f64(report.methods_agree_pp);
+        w.list(&report.unseen_patches, |w, p| {
+            w.f64(p.area_mm2);
+            w.f64s(&p.centroid);
+            w.f64(p.arc_mm);
+        });
+        w.list(&report.polyps, |w, p| {
+            w.u32(p.id);
+            w.f64(p.radius_mm);
+            let f = &p.seen_fraction;
+            w.f64s(&[f.flyover, f.flythrough_antegrade, f.flythrough_retrograde]);
+        });
+    });
+    w.section(|w| {
+        put_colors(w, &outcome.flyover_colors);
+        put_colors(w, &outcome.flythrough_colors);
+    });
+    w.section(|w| {
+        w.list(&outcome.profiles, |w, profile| {
+            w.u8(name_tag(&PROFILE_NAVIGATIONS, profile.navigation));
+            w.list(&profile.bins, |w, b| {
+                w.f64s(&[b.start_mm(), b.end_mm(), b.area_mm2(), b.seen_area_mm2()])
+            });
+        })
+    });
+    w.section(|w| outcome.summaries.iter().for_each(|text| put_blob(w, text.as_bytes())));
+}
+
+fn get_coverage(r: &mut Reader<'_>) -> Result<CoverageOutcome, EntryError> {
+    let mut s = r.section("coverage report")?;
+    let flyover = get_percents(&mut s, "fly-over coverage")?;
+    let flythrough = get_percents(&mut s, "fly-through coverage")?;
+    let flyover_union_0_90 = get_within(&mut s, 0.0..=100.0, "fly-over 0-90 union")?;
+    let methods_agree_pp = get_within(&mut s, 0.0..=100.0, "methods' agreement")?;
+    let unseen_patches = s.list(40, "unseen patches", |r| {
+        Ok(PatchReport {
+            area_mm2: get_within(r, 0.0..=f64::MAX, "patch area")?,
+            centroid: [
+                get_finite(r, "patch centroid")?,
+                get_finite(r, "patch centroid")?,
+                get_finite(r, "patch centroid")?,
+            ],
+            arc_mm: get_finite(r, "patch arc")?,
+        })
+    })?;
+    let polyps = s.list(36, "polyps", |r| {
+        let id = r.u32("polyp id")?;
+        let radius_mm = get_within(r, 0.0..=f64::MAX, "polyp radius")?;
+        let mut fraction = || get_within(r, 0.0..=1.0, "polyp seen fraction");
+        let seen_fraction = PolypFractions {
+            flyover: fraction()?,
+            flythrough_antegrade: fraction()?,
+            flythrough_retrograde: fraction()?,
+        };
+        Ok(PolypReport { id, radius_mm, seen_fraction })
+    })?;
+    s.finish("coverage report")?;
+    let report = CoverageReport {
+        flyover,
+        flythrough,
+        flyover_union_0_90,
+        methods_agree_pp,
+        unseen_patches,
+        polyps,
+        seconds: 0.0,
+    };
+    let mut s = r.section("coverage colours")?;
+    let (flyover_colors, flythrough_colors) = (get_colors(&mut s)?, get_colors(&mut s)?);
+    s.finish("coverage colours")?;
+    let mut s = r.section("arc profiles")?;
+    let profiles = s.list(9, "arc profiles", |r| {
+        let navigation = get_name(r, &PROFILE_NAVIGATIONS, "profile navigation")?;
+        let bins = r.list(32, "arc bins", |r| {
+            let [start, end, area, seen] = r.f64s("arc bin")?;
+            ArcBin::new(start, end, area, seen).map_err(|e| invalid("arc bin", e))
+        })?;
+        Ok(ArcProfile { navigation, bins })
+    })?;
+    s.finish("arc profiles")?;
+    let mut s = r.section("coverage summaries")?;
+    let summaries = [get_text(&mut s, "coverage summary")?, get_text(&mut s, "coverage summary")?];
+    s.finish("coverage summaries")?;
+    Ok(CoverageOutcome { report, flyover_colors, flythrough_colors, profiles, summaries })
 }
 
 #[cfg(test)]

@@ -18,6 +18,17 @@ impl Key {
         &self.0
     }
 
+    /// The key as lowercase hex, for text files.
+    pub(crate) fn hex(&self) -> String {
+        self.0.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// A key of `n` repeated, for tests of what stores keys.
+    #[cfg(test)]
+    pub(crate) fn for_tests(n: u8) -> Self {
+        Self([n; 32])
+    }
+
     /// The key of a stage reading `inputs` with parameters `params`.
     fn derive(stage: &str, inputs: &[&Key], params: &str) -> Self {
         let mut h = Sha256::new();
@@ -38,18 +49,25 @@ fn length_prefixed(h: &mut Sha256, bytes: &[u8]) {
 
 /// Every cached stage's key for one input and one set of parameters.
 pub(crate) struct KeyChain {
+    /// The input's identity (the scan, and a phantom's ground truth).
+    pub(crate) scan: Key,
     pub(crate) segment: Key,
     pub(crate) centerline: Key,
     pub(crate) mesh: Key,
     pub(crate) rings: Key,
     pub(crate) split: Key,
     pub(crate) camera: Key,
+    pub(crate) render: Key,
+    pub(crate) coverage: Key,
 }
 
 impl KeyChain {
     /// The keys of `source` (made from `input`) with `params`. Each stage's key covers the artifacts it
     /// reads: the mesh reads the scan and the mask, the rings the mesh, the centerline and its distance
-    /// field, the split those and the rings, the cameras the centerline, the rings and the halves.
+    /// field, the split those and the rings, the cameras the centerline, the rings and the halves; the
+    /// frames are cast against the surface and the halves from the cameras, and coverage reads all of
+    /// those and the ground truth's polyps (part of the input), and splits anew at 90° with the split's
+    /// and the fly-over's parameters.
     pub(crate) fn new(input: &Input, source: &Source, params: &StageParams) -> Self {
         let scan = input_key(input, source);
         let segment = Key::derive("segment", &[&scan], &format!("{:?}", params.segment));
@@ -59,7 +77,13 @@ impl KeyChain {
         let split = Key::derive("split", &[&mesh, &centerline, &rings], &format!("{:?}", params.split));
         let cameras = format!("{:?} {:?}", params.fly_over, params.fly_through);
         let camera = Key::derive("camera", &[&centerline, &rings, &split], &cameras);
-        Self { segment, centerline, mesh, rings, split, camera }
+        let render = Key::derive("render", &[&mesh, &split, &camera], &format!("{:?}", params.render));
+        let coverage = Key::derive(
+            "coverage",
+            &[&scan, &mesh, &centerline, &rings, &split, &camera],
+            &format!("{:?} {:?} {:?}", params.coverage, params.split, params.fly_over),
+        );
+        Self { scan, segment, centerline, mesh, rings, split, camera, render, coverage }
     }
 }
 

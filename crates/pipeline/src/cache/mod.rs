@@ -11,6 +11,7 @@
 mod bytes;
 mod codec;
 mod key;
+mod manifest;
 mod store;
 
 use std::path::PathBuf;
@@ -20,6 +21,7 @@ use sha2::{Digest, Sha256};
 pub(crate) use codec::Artifact;
 pub use codec::Payload;
 pub(crate) use key::{Key, KeyChain};
+pub(crate) use manifest::{MANIFEST_FILE, Manifest};
 pub(crate) use store::{Lookup, Store};
 
 use bytes::{Reader, Writer};
@@ -34,9 +36,12 @@ pub const FORMAT_VERSION: u32 = 1;
 /// A stage name is at most this long.
 const MAX_STAGE_NAME: usize = 32;
 
-/// The stages that have an entry, in pipeline order. Render and coverage have none: their products are
-/// the frames and the report, and nothing downstream reads them.
-pub const CACHED_STAGES: [&str; 6] = ["segment", "centerline", "mesh", "rings", "split", "camera"];
+/// The stages that have an entry, in pipeline order: every stage.
+pub const CACHED_STAGES: [&str; 8] =
+    ["segment", "centerline", "mesh", "rings", "split", "camera", "render", "coverage"];
+
+/// The most bytes an entry's header takes, up to and including its key.
+const MAX_HEADER_TO_KEY: usize = MAGIC.len() + 4 + 1 + MAX_STAGE_NAME + 32;
 
 /// One decoded entry.
 #[derive(Debug)]
@@ -163,6 +168,19 @@ pub fn decode_entry(bytes: &[u8]) -> Result<Entry, EntryError> {
     }
     let payload = codec::decode_payload(&stage, payload)?;
     Ok(Entry { stage, key, payload })
+}
+
+/// Whether `prefix`, the first bytes of an entry (at least [`MAX_HEADER_TO_KEY`] of them, or all), says
+/// it is an entry of this format for `stage` under `key`: a look at the header alone, for deciding ahead
+/// what a run will need; the payload is checked when the entry is read.
+fn header_is(prefix: &[u8], stage: &str, key: &Key) -> bool {
+    let mut r = Reader::new(prefix);
+    let mut field = |n| r.take(n, "header").ok();
+    field(MAGIC.len()) == Some(&MAGIC[..])
+        && field(4) == Some(&FORMAT_VERSION.to_le_bytes()[..])
+        && field(1) == Some(&[stage.len() as u8][..])
+        && field(stage.len()) == Some(stage.as_bytes())
+        && field(32) == Some(&key.as_bytes()[..])
 }
 
 /// Encodes `artifact` as the entry of its stage under `key`.

@@ -1,9 +1,9 @@
 //! The cache folder: `<out>/cache/<stage>.bin`, looked up by stage and key, written atomically.
 
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-use super::{Artifact, CacheError, Key, Payload, decode_entry, encode_entry};
+use super::{Artifact, CacheError, Key, MAX_HEADER_TO_KEY, Payload, decode_entry, encode_entry, header_is};
 
 /// The cache of one output folder.
 pub(crate) struct Store {
@@ -51,6 +51,15 @@ impl Store {
             Ok(entry) if entry.stage != stage || entry.key != *key.as_bytes() => Lookup::Stale,
             Ok(entry) => Lookup::Found(entry.payload),
         }
+    }
+
+    /// Whether the entry of `stage` was made under `key`, by its header alone (the entry may still turn
+    /// out corrupt when it is read).
+    pub(crate) fn holds(&self, stage: &str, key: &Key) -> bool {
+        let mut prefix = Vec::with_capacity(MAX_HEADER_TO_KEY);
+        let read = std::fs::File::open(self.path(stage))
+            .and_then(|file| file.take(MAX_HEADER_TO_KEY as u64).read_to_end(&mut prefix));
+        read.is_ok() && header_is(&prefix, stage, key)
     }
 
     /// Stores `artifact` under `key`, atomically.
