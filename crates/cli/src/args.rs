@@ -116,8 +116,9 @@ pub(crate) struct RunArgs {
     /// Do not measure coverage.
     #[arg(long)]
     pub(crate) no_coverage: bool,
-    /// The output folder (created if missing; files in it are replaced). Its `cache` folder keeps every
-    /// stage's artifact, reused by the next run with the same input and options up to that stage.
+    /// The output folder (created if missing; files in it are replaced, except those that would come out
+    /// the same). Its `cache` folder keeps every stage's artifact, reused by the next run with the same
+    /// input and options up to that stage.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub(crate) out: PathBuf,
     /// No progress and no final table: only errors.

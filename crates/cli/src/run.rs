@@ -33,6 +33,10 @@ pub(crate) fn run(args: &RunArgs, until: Option<Stage>) -> Result<()> {
         for note in &folder.cache_notes {
             eprintln!("cache: {}: {}", note.file, note.problem);
         }
+        if !folder.kept_outputs.is_empty() {
+            let kept = folder.kept_outputs.len();
+            eprintln!("{kept} output(s) would come out the same as those in the folder: left as they were");
+        }
     }
     let Some(run) = &folder.run else {
         if !args.quiet {

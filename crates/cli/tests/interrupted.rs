@@ -68,18 +68,7 @@ fn assert_complete(path: &Path) {
 
 /// `report.json` without timings, `cached` flags and cache notes.
 fn comparable_report(dir: &Path) -> Value {
-    fn strip(v: &mut Value) {
-        if let Some(map) = v.as_object_mut() {
-            map.retain(|k, _| !(k.ends_with("seconds") || k == "cached" || k == "rays_per_second"));
-            map.values_mut().for_each(strip);
-        } else if let Some(list) = v.as_array_mut() {
-            list.iter_mut().for_each(strip);
-        }
-    }
-    let mut report: Value = serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
-    report.as_object_mut().unwrap().remove("cache");
-    strip(&mut report);
-    report
+    flyover_pipeline::comparable_report(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
 }
 
 #[test]
