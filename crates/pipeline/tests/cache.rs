@@ -7,6 +7,7 @@ use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
+use flyover_coverage::CoverageReport;
 use flyover_phantom::{PhantomParams, Preset};
 use flyover_pipeline::cache::{CACHED_STAGES, decode_entry};
 use flyover_pipeline::{
@@ -285,13 +286,23 @@ fn an_unchanged_rerun_loads_every_stage_and_leaves_every_output_but_the_report()
     assert_same_artifacts(first.run.as_ref().unwrap(), again.run.as_ref().unwrap());
     let (a, b) = (first.run.as_ref().unwrap(), again.run.as_ref().unwrap());
     let (ra, rb) = (a.rendered.as_ref().unwrap(), b.rendered.as_ref().unwrap());
+    assert_eq!(
+        (ra.stills.len(), &ra.animation, ra.report.rays),
+        (rb.stills.len(), &rb.animation, rb.report.rays)
+    );
     assert!(
         ra.stills.iter().zip(&rb.stills).all(|(x, y)| x.image == y.image && x.ids_summary == y.ids_summary)
     );
     let (ca, cb) = (a.coverage.as_ref().unwrap(), b.coverage.as_ref().unwrap());
     assert_eq!(
-        (&ca.flyover_colors, &ca.profiles, &ca.summaries),
-        (&cb.flyover_colors, &cb.profiles, &cb.summaries)
+        (&ca.report, &ca.flyover_colors, &ca.flythrough_colors, &ca.profiles, &ca.summaries),
+        (
+            &CoverageReport { seconds: ca.report.seconds, ..cb.report.clone() },
+            &cb.flyover_colors,
+            &cb.flythrough_colors,
+            &cb.profiles,
+            &cb.summaries
+        )
     );
 
     // One output deleted and one edited: just those two are written again, as they were.
