@@ -340,3 +340,22 @@ fn changed_coverage_options_recompute_only_coverage_and_rewrite_only_its_outputs
     assert_eq!(after["coverage.glb"].2, written["coverage.glb"].2, "the same colours, written again");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_garbled_manifest_is_noted_every_output_rewritten_and_the_manifest_made_anew() {
+    let dir = fresh_dir("manifest");
+    let geometry = StageParams { render: None, ..params() };
+    run_in(&dir, &geometry);
+    std::fs::write(dir.join("cache/outputs.json"), b"{\"files\": 7").unwrap();
+    let rerun = run_in(&dir, &geometry);
+    assert!(rerun.stages.iter().all(|o| o.cached), "the entries are sound: {:?}", cached(&rerun));
+    assert!(rerun.kept_outputs.is_empty(), "{:?}", rerun.kept_outputs);
+    let [note] = &rerun.cache_notes[..] else { panic!("one note: {:?}", rerun.cache_notes) };
+    assert!(
+        note.file.ends_with("outputs.json") && note.problem.contains("every output rewritten"),
+        "{note:?}"
+    );
+    let third = run_in(&dir, &geometry);
+    assert!(third.cache_notes.is_empty() && !third.kept_outputs.is_empty(), "{:?}", third.cache_notes);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
