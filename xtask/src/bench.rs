@@ -140,7 +140,9 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
     let params = StageParams { render: None, ..StageParams::default() };
     let input = Input::File(volume.to_path_buf());
     let (total_s, run) = best_of(|| run_stages(&input, &params).map_err(anyhow::Error::from));
-    let s = run?.report.stages;
+    let run = run?;
+    let cross_check_s = run.coverage.as_ref().context("the coverage stage ran")?.cross_check_seconds;
+    let s = run.report.stages;
     let coverage = s.coverage.context("the coverage stage ran")?;
     let none = String::new;
     Ok(vec![
@@ -153,7 +155,9 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
         },
         Row {
             stage: "coverage, all Table 1 rows",
-            ours_s: coverage.seconds,
+            // The stage also cross-checks its two methods on every 10th antegrade view: a row of its
+            // own, since it measures no navigation.
+            ours_s: coverage.seconds - cross_check_s,
             throughput: format!(
                 "fly-over {:.2} %, fly-through {:.2} / {:.2} / {:.2} %",
                 coverage.flyover.both,
@@ -161,6 +165,12 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
                 coverage.flythrough.retrograde,
                 coverage.flythrough.both
             ),
+            peers: Vec::new(),
+        },
+        Row {
+            stage: "coverage, the methods' cross-check",
+            ours_s: cross_check_s,
+            throughput: format!("agree within {:.2} pp", coverage.methods_agree_pp),
             peers: Vec::new(),
         },
         Row {
@@ -282,6 +292,8 @@ fn scaling_study(repeat: usize) -> Result<Vec<ScalePoint>> {
                 let run = run_stages(&input, &params)?;
                 let s = &run.report.stages;
                 let coverage = s.coverage.as_ref().context("the coverage stage ran")?;
+                let cross_check_s =
+                    run.coverage.as_ref().context("the coverage stage ran")?.cross_check_seconds;
                 let path_s = s.centerline.seconds - s.centerline.distance_field_seconds;
                 let times = [
                     s.segment.seconds,
@@ -290,7 +302,7 @@ fn scaling_study(repeat: usize) -> Result<Vec<ScalePoint>> {
                     s.mesh.seconds,
                     s.rings.seconds,
                     s.split.seconds + s.camera.seconds,
-                    coverage.seconds,
+                    coverage.seconds - cross_check_s,
                 ];
                 seconds.iter_mut().zip(times).for_each(|(best, t)| *best = best.min(t));
                 let march = flyover_centerline::march_grid_dims(&run.distance, &params.centerline);

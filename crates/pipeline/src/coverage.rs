@@ -69,6 +69,9 @@ pub struct CoverageOutcome {
     pub profiles: Vec<ArcProfile>,
     /// The golden-file summaries of the fly-over and of the two-way fly-through.
     pub summaries: [String; 2],
+    /// Of `report.seconds`, what the two methods' cross-check took: it measures no Table 1 row
+    /// (0 when the outcome came from the cache).
+    pub cross_check_seconds: f64,
 }
 
 /// What the stage reads from the earlier ones.
@@ -114,7 +117,9 @@ pub(crate) fn measure(
     );
     let (flyover, scenes_90) = (flyover?, scenes_90?);
     let flyover_90 = measure_fly_over(&surface, &halves_90, &scenes_90, &fly_over_90, side)?;
+    let cross_check = Instant::now();
     let methods_agree_pp = methods_agreement(&surface, whole, &ante_views, params.agreement_stride)?;
+    let cross_check_seconds = cross_check.elapsed().as_secs_f64();
     let polyps: Vec<PolypSpec> = inputs.truth.map_or_else(Vec::new, |t| {
         t.polyps
             .iter()
@@ -145,6 +150,7 @@ pub(crate) fn measure(
         flythrough_colors: coverage_colors(&both_through),
         profiles,
         summaries: [flyover_coverage::summary(&flyover), flyover_coverage::summary(&both_through)],
+        cross_check_seconds,
     })
 }
 

@@ -696,7 +696,14 @@ fn get_coverage(r: &mut Reader<'_>) -> Result<CoverageOutcome, EntryError> {
     let mut s = r.section("coverage summaries")?;
     let summaries = [get_text(&mut s, "coverage summary")?, get_text(&mut s, "coverage summary")?];
     s.finish("coverage summaries")?;
-    Ok(CoverageOutcome { report, flyover_colors, flythrough_colors, profiles, summaries })
+    Ok(CoverageOutcome {
+        report,
+        flyover_colors,
+        flythrough_colors,
+        profiles,
+        summaries,
+        cross_check_seconds: 0.0,
+    })
 }
 
 #[cfg(test)]
