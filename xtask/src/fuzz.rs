@@ -13,7 +13,7 @@ use anyhow::{Context, Result, bail};
 use flate2::Compression;
 use flate2::write::{GzEncoder, ZlibEncoder};
 use flyover_pipeline::cache::CACHED_STAGES;
-use flyover_pipeline::{Input, Stage, StageParams, run_in_folder};
+use flyover_pipeline::{Input, RenderStageParams, Stage, StageParams, run_in_folder};
 use flyover_volume::{Geometry, Volume, write_nifti, write_nifti_to, write_nrrd_to};
 use glam::{DMat3, DVec3};
 
@@ -248,19 +248,26 @@ fn dicom_seeds() -> Vec<(&'static str, Vec<u8>)> {
 /// reads a byte below `CACHED_STAGES.len()` as the index of a stage, any other as a whole entry).
 const WHOLE_ENTRY: u8 = 0xFF;
 
-/// The cache entries of a run through the camera stage on [`bent_tube`], each as a whole entry and as
-/// its payload behind its stage's index. Not the small phantom's: its entries are 29 kB to 2 MB
-/// (8.5 MB in all), past libFuzzer's default 1 MiB input limit, and they ran at under 100 executions a
-/// second; these are a few kB to some 100 kB, with every section of every stage.
+/// The cache entries of a whole run on [`bent_tube`] (frames of 16 pixels, two stills and two animation
+/// frames, so the render entry stays small), each as a whole entry and as its payload behind its stage's
+/// index. Not the small phantom's: its entries are 29 kB to 2 MB (8.5 MB in all), past libFuzzer's
+/// default 1 MiB input limit, and they ran at under 100 executions a second; these are a few kB to some
+/// 100 kB, with every section of every stage.
 fn cache_seeds() -> Result<Seeds> {
     let out = std::env::temp_dir().join(format!("flyover-fuzz-cache-seeds-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     std::fs::create_dir_all(&out)?;
     let scan = out.join("bent-tube.nii");
     write_nifti(&bent_tube()?, &scan)?;
-    let mut params = StageParams::default();
-    (params.render, params.coverage) = (None, None);
-    run_in_folder(&Input::File(scan), &params, &out, Stage::Camera, &mut |_| {})?;
+    let render = RenderStageParams {
+        frame_side: 16,
+        still_frames: 2,
+        animation_frames: 2,
+        animation_side: 16,
+        ..Default::default()
+    };
+    let params = StageParams { render: Some(render), ..StageParams::default() };
+    run_in_folder(&Input::File(scan), &params, &out, Stage::Coverage, &mut |_| {})?;
     let mut seeds = Vec::new();
     for (index, stage) in CACHED_STAGES.iter().enumerate() {
         let entry = std::fs::read(out.join("cache").join(format!("{stage}.bin")))?;
