@@ -4,8 +4,9 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use flyover_centerline::Endpoints;
 use flyover_phantom::{PhantomParams, Preset};
-use flyover_pipeline::{Input, RenderStageParams, Stage, StageParams};
+use flyover_pipeline::{FramedNavigations, Input, RenderStageParams, Stage, StageParams};
 use flyover_volume::Seed;
 use glam::DVec3;
 
@@ -69,6 +70,19 @@ pub(crate) enum PresetArg {
     Clinical,
 }
 
+/// A navigation whose frames to render.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum NavigationArg {
+    /// The fly-over: stills of both halves side by side, and the animation.
+    Flyover,
+    /// The fly-through in both directions.
+    Flythrough,
+    /// The fly-through from the rectum to the caecum.
+    FlythroughAntegrade,
+    /// The fly-through from the caecum to the rectum.
+    FlythroughRetrograde,
+}
+
 /// The input and stage options of `flyover run` and of every stage's subcommand.
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {
@@ -87,6 +101,15 @@ pub(crate) struct RunArgs {
     /// Grow the lumen from the voxel nearest this point, mm, in the scan's LPS patient frame.
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true)]
     pub(crate) lumen_seed_mm: Option<[f64; 3]>,
+    /// The centerline's rectum end, mm in the scan's LPS frame, instead of the lumen's farthest extreme
+    /// (give --caecum-mm too).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true,
+          requires = "caecum_mm")]
+    pub(crate) rectum_mm: Option<[f64; 3]>,
+    /// The centerline's caecum end, mm in the scan's LPS frame (give --rectum-mm too).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true,
+          requires = "rectum_mm")]
+    pub(crate) caecum_mm: Option<[f64; 3]>,
     /// Air is below this, HU (segmentation).
     #[arg(long, value_name = "HU", default_value_t = StageParams::default().segment.threshold_hu,
           allow_negative_numbers = true)]
@@ -110,8 +133,12 @@ pub(crate) struct RunArgs {
     #[arg(long, value_name = "PX", default_value_t = default_image_size(),
           value_parser = clap::value_parser!(u32).range(1..))]
     pub(crate) image_size: u32,
+    /// Render frames only of these navigations (repeat the option or separate by commas; all when not
+    /// given). Coverage always measures every one: its table compares them.
+    #[arg(long = "navigation", value_enum, value_delimiter = ',', value_name = "NAV")]
+    pub(crate) navigations: Vec<NavigationArg>,
     /// Render no still frames and no animation (coverage is still measured).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "navigations")]
     pub(crate) no_frames: bool,
     /// Do not measure coverage.
     #[arg(long)]
@@ -160,14 +187,34 @@ impl RunArgs {
         p.fly_through.fov_deg = self.fov_deg;
         p.fly_over.step = self.frame_step;
         p.fly_through.step = self.frame_step;
-        p.render = p
-            .render
-            .filter(|_| !self.no_frames)
-            .map(|r| RenderStageParams { frame_side: self.image_size, ..r });
+        if let (Some(rectum), Some(caecum)) = (self.rectum_mm, self.caecum_mm) {
+            let [rectum, caecum] = [rectum, caecum].map(DVec3::from_array);
+            p.centerline.endpoints = Endpoints::Given { rectum, caecum };
+        }
+        let navigations = self.framed_navigations();
+        p.render = p.render.filter(|_| !self.no_frames).map(|r| RenderStageParams {
+            frame_side: self.image_size,
+            navigations,
+            ..r
+        });
         if self.no_coverage {
             p.coverage = None;
         }
         p
+    }
+
+    /// The navigations to render frames of: those named, or all.
+    fn framed_navigations(&self) -> FramedNavigations {
+        if self.navigations.is_empty() {
+            return FramedNavigations::default();
+        }
+        let named = |wanted: &[NavigationArg]| self.navigations.iter().any(|n| wanted.contains(n));
+        use NavigationArg::{Flyover, Flythrough, FlythroughAntegrade, FlythroughRetrograde};
+        FramedNavigations {
+            flyover: named(&[Flyover]),
+            flythrough_antegrade: named(&[Flythrough, FlythroughAntegrade]),
+            flythrough_retrograde: named(&[Flythrough, FlythroughRetrograde]),
+        }
     }
 
     /// The lumen seed given, if any.
@@ -195,17 +242,29 @@ impl RunArgs {
             (Some(_), _) => "none (a scan)".to_owned(),
             (None, preset) => format!("{:?}", preset.unwrap_or(PresetArg::Small)).to_lowercase(),
         };
+        let endpoints = match (self.rectum_mm, self.caecum_mm) {
+            (Some([a, b, c]), Some([x, y, z])) => {
+                format!("rectum {a:.2},{b:.2},{c:.2} mm, caecum {x:.2},{y:.2},{z:.2} mm (LPS)")
+            }
+            _ => "automatic: the lumen's farthest extremes".to_owned(),
+        };
+        let navigations = match self.navigations.as_slice() {
+            [] => "all".to_owned(),
+            named => named.iter().map(|n| format!("{n:?}").to_lowercase()).collect::<Vec<_>>().join(", "),
+        };
         vec![
             ("--input", input),
             ("--phantom", phantom),
             ("--seed", self.seed.map_or("preset default".to_owned(), |s| s.to_string())),
             ("--lumen-seed", seed),
+            ("--rectum-mm, --caecum-mm", endpoints),
             ("--threshold-hu", format!("{}", self.threshold_hu)),
             ("--iso-hu", format!("{}", self.iso_hu)),
             ("--fov-deg", format!("{}", self.fov_deg)),
             ("--split-angle-deg", format!("{}", self.split_angle_deg)),
             ("--frame-step", self.frame_step.to_string()),
             ("--image-size", self.image_size.to_string()),
+            ("--navigation", navigations),
             ("--no-frames", self.no_frames.to_string()),
             ("--no-coverage", self.no_coverage.to_string()),
             ("--out", self.out.display().to_string()),
@@ -290,10 +349,23 @@ mod tests {
             "--split-angle-deg=-30",
             "--frame-step=3",
             "--image-size=64",
+            "--rectum-mm=-10,20.5,30",
+            "--caecum-mm=40,-50,60",
+            "--navigation=flyover,flythrough-retrograde",
             "--no-coverage",
         ])
         .unwrap();
         let p = args.stage_params();
+        let (rectum, caecum) = (DVec3::new(-10.0, 20.5, 30.0), DVec3::new(40.0, -50.0, 60.0));
+        assert_eq!(p.centerline.endpoints, Endpoints::Given { rectum, caecum });
+        let framed = p.render.unwrap().navigations;
+        let expected =
+            FramedNavigations { flyover: true, flythrough_antegrade: false, flythrough_retrograde: true };
+        assert_eq!(framed, expected);
+        let both_ways = run_args(&["--navigation", "flythrough"]).unwrap().stage_params().render.unwrap();
+        let expected =
+            FramedNavigations { flyover: false, flythrough_antegrade: true, flythrough_retrograde: true };
+        assert_eq!(both_ways.navigations, expected);
         assert_eq!(p.segment.threshold_hu, -700.0);
         assert_eq!(p.segment.seed, Seed::Physical(DVec3::new(-1.5, 2.0, 300.0)));
         assert_eq!(p.mesh.iso_hu, -450.0);
@@ -325,6 +397,10 @@ mod tests {
             &["--frame-step", "0"],
             &["--image-size", "0"],
             &["--phantom", "huge"],
+            &["--rectum-mm", "1,2,3"],
+            &["--caecum-mm", "1,2,3"],
+            &["--navigation", "sideways"],
+            &["--navigation", "flyover", "--no-frames"],
         ] {
             assert!(run_args(bad).is_err(), "{bad:?} should be refused");
         }

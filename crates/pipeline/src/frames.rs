@@ -24,6 +24,27 @@ pub struct RenderStageParams {
     pub animation_delay_ms: u32,
     /// Shading.
     pub shade: ShadeParams,
+    /// Which navigations get frames. Coverage measures every one whatever this says: its table compares
+    /// them.
+    pub navigations: FramedNavigations,
+}
+
+/// Which navigations the render stage makes frames of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FramedNavigations {
+    /// The fly-over's stills and its animation.
+    pub flyover: bool,
+    /// The antegrade fly-through's stills.
+    pub flythrough_antegrade: bool,
+    /// The retrograde fly-through's stills.
+    pub flythrough_retrograde: bool,
+}
+
+impl Default for FramedNavigations {
+    /// Every navigation.
+    fn default() -> Self {
+        Self { flyover: true, flythrough_antegrade: true, flythrough_retrograde: true }
+    }
 }
 
 impl Default for RenderStageParams {
@@ -35,6 +56,7 @@ impl Default for RenderStageParams {
             animation_side: 160,
             animation_delay_ms: 80,
             shade: ShadeParams::default(),
+            navigations: FramedNavigations::default(),
         }
     }
 }
@@ -114,18 +136,22 @@ pub(crate) fn render_frames(
         let (right, ids_right) = shot(&half_scenes[1], &pair[1], side)?;
         Ok((side_by_side(&left, &right), format!("{ids_left}{ids_right}")))
     };
+    let chosen = params.navigations;
+    // A navigation left out gets no frames: as if its path were empty.
+    let frames_of = |shown: bool, len: usize| if shown { len } else { 0 };
     let mut stills = Vec::new();
-    for at in evenly_spaced(pairs.len(), params.still_frames) {
+    for at in evenly_spaced(frames_of(chosen.flyover, pairs.len()), params.still_frames) {
         let (image, ids_summary) = fly_over_frame(pairs[at], params.frame_side)?;
         let centerline_index = pairs[at][0].centerline_index;
         stills.push(Still { navigation: STILL_NAVIGATIONS[0], centerline_index, image, ids_summary });
     }
-    let animation = evenly_spaced(pairs.len(), params.animation_frames)
+    let animation = evenly_spaced(frames_of(chosen.flyover, pairs.len()), params.animation_frames)
         .map(|at| fly_over_frame(pairs[at], params.animation_side).map(|(image, _)| image))
         .collect::<Result<Vec<_>, _>>()?;
-    for (&navigation, path) in STILL_NAVIGATIONS[1..].iter().zip(fly_through) {
+    let shown = [chosen.flythrough_antegrade, chosen.flythrough_retrograde];
+    for ((&navigation, path), shown) in STILL_NAVIGATIONS[1..].iter().zip(fly_through).zip(shown) {
         let frames = path.frames();
-        for at in evenly_spaced(frames.len(), params.still_frames) {
+        for at in evenly_spaced(frames_of(shown, frames.len()), params.still_frames) {
             let (image, ids_summary) = shot(whole, &frames[at], params.frame_side)?;
             let centerline_index = frames[at].centerline_index;
             stills.push(Still { navigation, centerline_index, image, ids_summary });

@@ -39,7 +39,7 @@ use flyover_split::{Halves, SplitParams};
 use flyover_volume::{LumenMask, SegmentParams, Volume};
 
 pub use coverage::{ArcProfile, CoverageOutcome, CoverageStageParams};
-pub use frames::{RenderReport, RenderStageParams, Rendered, Still};
+pub use frames::{FramedNavigations, RenderReport, RenderStageParams, Rendered, Still};
 pub use outputs::write_outputs;
 use outputs::{Outputs, output_error};
 pub use report::{

@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used)]
 
 use flyover_phantom::{PhantomParams, Preset};
-use flyover_pipeline::{Input, StageParams, run};
+use flyover_pipeline::{FramedNavigations, Input, RenderStageParams, StageParams, run, run_stages};
 
 #[test]
 fn small_phantom_outputs_read_back_aligned() {
@@ -104,4 +104,30 @@ fn missing_scan_is_named_in_the_error() {
     let input = Input::File("no/such/scan.nii.gz".into());
     let err = flyover_pipeline::run_stages(&input, &StageParams::geometry_only()).err().unwrap();
     assert!(err.to_string().contains("no/such/scan.nii.gz"), "{err}");
+}
+
+#[test]
+fn only_the_chosen_navigations_get_frames() {
+    let input = Input::Phantom(PhantomParams::preset(Preset::Small));
+    let frames_of = |navigations| {
+        let render = RenderStageParams {
+            frame_side: 16,
+            still_frames: 2,
+            animation_frames: 2,
+            animation_side: 16,
+            navigations,
+            ..RenderStageParams::default()
+        };
+        let params = StageParams { render: Some(render), coverage: None, ..StageParams::default() };
+        let rendered = run_stages(&input, &params).unwrap().rendered.unwrap();
+        let names: Vec<&str> = rendered.stills.iter().map(|s| s.navigation).collect();
+        (names, rendered.animation.len())
+    };
+    let none =
+        FramedNavigations { flyover: false, flythrough_antegrade: false, flythrough_retrograde: false };
+    assert_eq!(frames_of(FramedNavigations { flyover: true, ..none }), (vec!["flyover"; 2], 2));
+    let backwards = FramedNavigations { flythrough_retrograde: true, ..none };
+    assert_eq!(frames_of(backwards), (vec!["flythrough_retrograde"; 2], 0), "no fly-over, no animation");
+    let (all, animation) = frames_of(FramedNavigations::default());
+    assert_eq!((all.len(), animation), (6, 2));
 }
