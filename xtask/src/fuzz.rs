@@ -123,7 +123,8 @@ fn run_target(root: &Path, target: &'static str, seconds: u64) -> Result<Outcome
 type Seeds = Vec<(String, Vec<u8>)>;
 
 /// Rewrites `dir/<target>/` with the seeds: small valid files from our writers (the same bytes every
-/// time, so the committed seeds only change when a writer does).
+/// time, so the committed seeds only change when a writer does; except the cache's render seeds, which
+/// carry the rays per second of the run that wrote them, as a render entry does).
 fn write_seeds(dir: &Path) -> Result<()> {
     let named = |seeds: Vec<(&str, Vec<u8>)>| seeds.into_iter().map(|(n, b)| (n.to_owned(), b)).collect();
     let seeds: [(&str, Seeds); 5] = [
