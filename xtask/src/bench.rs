@@ -141,9 +141,8 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
     let input = Input::File(volume.to_path_buf());
     let (total_s, run) = best_of(|| run_stages(&input, &params).map_err(anyhow::Error::from));
     let run = run?;
-    let cross_check_s = run.coverage.as_ref().context("the coverage stage ran")?.cross_check_seconds;
-    let s = run.report.stages;
-    let coverage = s.coverage.context("the coverage stage ran")?;
+    let outcome = run.coverage.as_ref().context("the coverage stage ran")?;
+    let (coverage, s) = (&outcome.report, &run.report.stages);
     let none = String::new;
     Ok(vec![
         Row { stage: "rings", ours_s: s.rings.seconds, throughput: none(), peers: Vec::new() },
@@ -157,7 +156,7 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
             stage: "coverage, all Table 1 rows",
             // The stage also cross-checks its two methods on every 10th antegrade view: a row of its
             // own, since it measures no navigation.
-            ours_s: coverage.seconds - cross_check_s,
+            ours_s: outcome.table1_rows_seconds(),
             throughput: format!(
                 "fly-over {:.2} %, fly-through {:.2} / {:.2} / {:.2} %",
                 coverage.flyover.both,
@@ -169,7 +168,7 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
         },
         Row {
             stage: "coverage, the methods' cross-check",
-            ours_s: cross_check_s,
+            ours_s: outcome.cross_check_seconds,
             throughput: format!("agree within {:.2} pp", coverage.methods_agree_pp),
             peers: Vec::new(),
         },
@@ -291,9 +290,7 @@ fn scaling_study(repeat: usize) -> Result<Vec<ScalePoint>> {
             for _ in 0..repeat.max(1) {
                 let run = run_stages(&input, &params)?;
                 let s = &run.report.stages;
-                let coverage = s.coverage.as_ref().context("the coverage stage ran")?;
-                let cross_check_s =
-                    run.coverage.as_ref().context("the coverage stage ran")?.cross_check_seconds;
+                let coverage = run.coverage.as_ref().context("the coverage stage ran")?;
                 let path_s = s.centerline.seconds - s.centerline.distance_field_seconds;
                 let times = [
                     s.segment.seconds,
@@ -302,7 +299,7 @@ fn scaling_study(repeat: usize) -> Result<Vec<ScalePoint>> {
                     s.mesh.seconds,
                     s.rings.seconds,
                     s.split.seconds + s.camera.seconds,
-                    coverage.seconds - cross_check_s,
+                    coverage.table1_rows_seconds(),
                 ];
                 seconds.iter_mut().zip(times).for_each(|(best, t)| *best = best.min(t));
                 let march = flyover_centerline::march_grid_dims(&run.distance, &params.centerline);

@@ -258,9 +258,7 @@ pub fn extract_centerline(
 /// the lumen's connectivity). The path's cost grows with this grid, not with the scan: a grid whose
 /// spacing lies just below the march spacing marches on every voxel, one just above on blocks of two.
 pub fn march_grid_dims(field: &DistanceField, params: &CenterlineParams) -> [usize; 3] {
-    let factor = march_factor(field, params.march_spacing_mm);
-    let fine = field.dims();
-    std::array::from_fn(|a| fine[a].div_ceil(factor[a]))
+    crate::grid::block_dims(field.dims(), march_factor(field, params.march_spacing_mm))
 }
 
 /// Voxels per block along each axis: as many whole voxels as fit in `march_spacing_mm`, at least one.

@@ -39,6 +39,11 @@ impl BitSet {
     }
 }
 
+/// Blocks per axis of `factor` voxels each over a grid of `fine` voxels (a partial block at the end).
+pub(crate) fn block_dims(fine: [usize; 3], factor: [usize; 3]) -> [usize; 3] {
+    std::array::from_fn(|a| fine[a].div_ceil(factor[a]))
+}
+
 /// Lumen voxels (or blocks) as a graph: linear offsets, face-neighbour strides, spacing, `D`.
 pub(crate) struct MarchGrid<'a> {
     field: &'a DistanceField,
@@ -60,7 +65,7 @@ impl<'a> MarchGrid<'a> {
     /// Blocks of `factor` voxels per axis (`[1, 1, 1]`: the field's own voxels).
     pub(crate) fn new(field: &'a DistanceField, factor: [usize; 3]) -> Self {
         let fine = field.dims();
-        let dims: [usize; 3] = std::array::from_fn(|a| fine[a].div_ceil(factor[a]));
+        let dims = block_dims(fine, factor);
         let distance =
             if factor == [1, 1, 1] { field.dense_values() } else { block_minima(field, factor, dims) };
         let lumen = BitSet::positive(&distance);

@@ -74,6 +74,13 @@ pub struct CoverageOutcome {
     pub cross_check_seconds: f64,
 }
 
+impl CoverageOutcome {
+    /// Of the stage's time, what measuring the Table 1 rows took: all of it but the methods' cross-check.
+    pub fn table1_rows_seconds(&self) -> f64 {
+        self.report.seconds - self.cross_check_seconds
+    }
+}
+
 /// What the stage reads from the earlier ones.
 pub(crate) struct CoverageInputs<'a> {
     pub(crate) scenes: &'a Scenes<'a>,
