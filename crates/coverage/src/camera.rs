@@ -57,11 +57,6 @@ impl Camera {
         self.position
     }
 
-    /// Image width, pixels.
-    pub(crate) fn width(&self) -> u32 {
-        self.width
-    }
-
     /// The criterion without occlusion: the pixel that point `p` of a surface with unit normal `normal`
     /// (into the lumen) projects into, if `p` lies in front of the camera and inside the image, the
     /// surface faces the camera, and one pixel covers at most the allowed area of surface there.
@@ -69,7 +64,11 @@ impl Camera {
     /// With `z` the depth along `look` and `f = normal · (camera − p)`, one pixel (side `s` at unit
     /// distance) covers `s² z³ / f` mm² of surface at `p`: the solid angle of a pixel off-axis and the
     /// foreshortening of the surface, in one expression.
-    pub(crate) fn resolve(&self, p: DVec3, normal: DVec3) -> Option<Pixel> {
+    ///
+    /// The normal is asked for only for a point in the image: most points a scan looks at are not, and
+    /// fetching it is one more memory load.
+    #[inline(always)]
+    pub(crate) fn resolve(&self, p: DVec3, normal: impl FnOnce() -> DVec3) -> Option<Pixel> {
         let rel = p - self.position;
         let z = rel.dot(self.look);
         if z <= 0.0 {
@@ -80,7 +79,7 @@ impl Camera {
         if !(x >= 0.0 && x < f64::from(self.width) && y >= 0.0 && y < f64::from(self.height)) {
             return None;
         }
-        let facing = -normal.dot(rel);
+        let facing = -normal().dot(rel);
         if facing <= 0.0 || self.pixel * self.pixel * z * z * z > self.max_footprint_mm2 * facing {
             return None;
         }
@@ -174,10 +173,10 @@ mod tests {
             assert!((d - v.ray_direction(x, y)).length() < 1e-12, "{x} {y}");
             // A surface facing the camera, 25 mm down that ray.
             let p = v.position() + d * 25.0;
-            assert_eq!(camera.resolve(p, -d), Some((x, y)));
-            assert_eq!(camera.resolve(p, d), None, "back-facing");
+            assert_eq!(camera.resolve(p, || -d), Some((x, y)));
+            assert_eq!(camera.resolve(p, || d), None, "back-facing");
         }
-        assert_eq!(camera.resolve(v.position() - v.look() * 5.0, v.look()), None, "behind the camera");
+        assert_eq!(camera.resolve(v.position() - v.look() * 5.0, || v.look()), None, "behind the camera");
     }
 
     #[test]
@@ -185,12 +184,12 @@ mod tests {
         let v = View::new(DVec3::ZERO, DVec3::Z, DVec3::Y, 90.0, 100, 100).unwrap();
         // s = 2/100: a pixel on the axis covers s² z² mm² of a facing surface; 1 mm² at z = 50 mm.
         let camera = Camera::new(&v, 1.0);
-        assert!(camera.resolve(DVec3::new(0.0, 0.0, 49.9), -DVec3::Z).is_some());
-        assert!(camera.resolve(DVec3::new(0.0, 0.0, 50.1), -DVec3::Z).is_none());
+        assert!(camera.resolve(DVec3::new(0.0, 0.0, 49.9), || -DVec3::Z).is_some());
+        assert!(camera.resolve(DVec3::new(0.0, 0.0, 50.1), || -DVec3::Z).is_none());
         // Tilted by 60°: twice the footprint, so half the area per pixel is reached at z = 50 / √2.
         let tilted = DVec3::new(0.0, 60f64.to_radians().sin(), -60f64.to_radians().cos());
-        assert!(camera.resolve(DVec3::new(0.0, 0.0, 35.3), tilted).is_some());
-        assert!(camera.resolve(DVec3::new(0.0, 0.0, 35.5), tilted).is_none());
+        assert!(camera.resolve(DVec3::new(0.0, 0.0, 35.3), || tilted).is_some());
+        assert!(camera.resolve(DVec3::new(0.0, 0.0, 35.5), || tilted).is_none());
     }
 
     #[test]
@@ -205,7 +204,7 @@ mod tests {
             let p = v.position()
                 + DVec3::new((t * 0.37).sin(), (t * 0.71).cos(), (t * 0.13).sin() + 0.5) * (t * 0.006);
             let n = (v.position() - p).normalize_or_zero();
-            if camera.resolve(p, n).is_some() {
+            if camera.resolve(p, || n).is_some() {
                 resolved += 1;
                 assert!(p.cmpge(lo).all() && p.cmple(hi).all(), "{p}");
                 let cell = 0.5;

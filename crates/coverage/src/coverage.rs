@@ -79,16 +79,15 @@ pub fn measure_coverage<'s>(
                 .views()
                 .par_iter()
                 .fold(
-                    || (Scratch::new(scene.mesh().triangle_count()), vec![0u64; words]),
+                    || (Scratch::new(), vec![0u64; words]),
                     |(mut scratch, mut bits), view| {
                         let camera = Camera::new(view, footprint);
-                        let far = idbuffer::far_plane_mm(&camera, index);
                         idbuffer::seen_by_view(
                             scene,
                             index,
+                            surface,
                             &camera,
                             tolerance,
-                            far,
                             &mut scratch,
                             &mut bits,
                         );
@@ -341,87 +340,7 @@ pub fn agreement_pp<'s>(a: &Coverage<'s>, b: &Coverage<'s>) -> Result<f64, Cover
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
-    use flyover_camera::{CameraPath, View as Shot};
-    use flyover_phantom::{PhantomParams, Preset};
-    use flyover_pipeline::{Input, StageParams, run_stages};
-    use flyover_render::{NO_HIT, Scene, View, cast, cast_within, views_of};
-
     use super::*;
-    use crate::CoverageParams;
-
-    /// Every 6th view of `frames`, 128² pixels.
-    fn every_sixth<'f>(frames: impl Iterator<Item = &'f flyover_camera::Frame>) -> Vec<View> {
-        views_of(frames.step_by(6), 128, 128).unwrap()
-    }
-
-    fn fly_over_half(path: &CameraPath, half: u8) -> Vec<View> {
-        every_sixth(path.frames().iter().filter(|f| f.view == Shot::FlyOver { half }))
-    }
-
-    /// The depth limits decide nothing: on the small phantom's fly-through (whole surface) and fly-over
-    /// (each half) views, every view sees exactly the same samples with its ID buffer cast to the far
-    /// plane as cast in full, and with its occlusion rays stopped just past their samples as unlimited —
-    /// while the far plane does leave pixels empty that the full cast fills. A footprint of ¼ mm² puts the
-    /// deepest resolved point 42 mm deep, so that the plane cuts into the small phantom's views.
-    #[test]
-    fn depth_limits_change_no_view_s_samples() {
-        let run = run_stages(&Input::Phantom(PhantomParams::preset(Preset::Small)), &StageParams::default())
-            .unwrap();
-        let params = CoverageParams { max_footprint_mm2: 0.25, ..Default::default() };
-        let surface = Surface::new(&run.mesh, &run.centerline, &params).unwrap();
-        let whole = Scene::new(&run.mesh).unwrap();
-        let halves = run.halves.halves().each_ref().map(|h| Scene::new(h.mesh()).unwrap());
-        let flythrough: Vec<View> =
-            run.fly_through.iter().flat_map(|p| every_sixth(p.frames().iter())).collect();
-        let mut passes = vec![Pass::whole(&whole, &flythrough)];
-        let flyover = [1, 2].map(|half| fly_over_half(&run.fly_over, half));
-        for (h, scene) in halves.iter().enumerate() {
-            passes.push(Pass::part(scene, run.halves.halves()[h].source_triangles(), &flyover[h]));
-        }
-        let (footprint, tolerance) = (params.max_footprint_mm2, params.occlusion_tolerance_mm);
-        let (mut views, mut emptied, mut seen) = (0, 0, 0);
-        for (i, pass) in passes.iter().enumerate() {
-            let index = PassIndex::new(&surface, pass, i).unwrap();
-            let scene = pass.scene();
-            let mut scratch = Scratch::new(scene.mesh().triangle_count());
-            for view in pass.views() {
-                let camera = Camera::new(view, footprint);
-                let far = idbuffer::far_plane_mm(&camera, &index);
-                let mut by_ids = |far_mm| {
-                    let mut bits = vec![0u64; surface.sample_count().div_ceil(64)];
-                    idbuffer::seen_by_view(
-                        scene,
-                        &index,
-                        &camera,
-                        tolerance,
-                        far_mm,
-                        &mut scratch,
-                        &mut bits,
-                    );
-                    (0..surface.sample_count() as u32).filter(|&s| bit(&bits, s)).collect::<Vec<_>>()
-                };
-                let limited = by_ids(far);
-                assert_eq!(limited, by_ids(f64::INFINITY), "pass {i}, view {view:?}");
-                let empty =
-                    |ids: &flyover_render::IdBuffer| ids.triangles().iter().filter(|&&t| t == NO_HIT).count();
-                emptied += empty(&cast_within(scene, view, far)) - empty(&cast(scene, view));
-                seen += limited.len();
-                views += 1;
-            }
-            // The ray method is slow: its check takes every 4th of these views.
-            for view in pass.views().iter().step_by(4) {
-                let camera = Camera::new(view, footprint);
-                let by_rays = |beyond| {
-                    let mut bits = vec![0u64; surface.sample_count().div_ceil(64)];
-                    rays::seen_by_view(scene, &index, &surface, &camera, tolerance, beyond, &mut bits);
-                    bits
-                };
-                assert_eq!(by_rays(rays::BEYOND_SAMPLE), by_rays(f64::INFINITY), "pass {i}, view {view:?}");
-            }
-        }
-        eprintln!("{views} views, {seen} samples seen, {emptied} pixels left empty by the far plane");
-        assert!(seen > 10_000 && emptied > 1_000, "{seen} samples seen, {emptied} pixels emptied");
-    }
 
     #[test]
     fn a_bin_is_rebuilt_from_its_figures_and_bad_figures_are_refused() {

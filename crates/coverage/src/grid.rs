@@ -17,6 +17,8 @@ pub(crate) struct PointGrid {
     /// Points of cell `c` are `ids[start[c] .. start[c + 1]]`.
     start: Vec<u32>,
     ids: Vec<u32>,
+    /// The points themselves in the order of `ids`: a scan of a cell reads them in sequence.
+    positions: Vec<DVec3>,
 }
 
 /// An inclusive range of cells along each axis.
@@ -37,7 +39,8 @@ impl PointGrid {
             cell *= 1.25;
         }
         let dims = cells_of(cell);
-        let mut grid = Self { origin: lo, cell, dims, start: Vec::new(), ids: Vec::new() };
+        let mut grid =
+            Self { origin: lo, cell, dims, start: Vec::new(), ids: Vec::new(), positions: Vec::new() };
         let cell_of: Vec<usize> = points.iter().map(|&p| grid.flat(grid.cell_of(p))).collect();
         let mut start = vec![0u32; dims.iter().product::<usize>() + 1];
         for &c in &cell_of {
@@ -52,6 +55,7 @@ impl PointGrid {
             ids[next[c] as usize] = id as u32;
             next[c] += 1;
         }
+        grid.positions = ids.iter().map(|&id| points[id as usize]).collect();
         (grid.start, grid.ids) = (start, ids);
         grid
     }
@@ -86,8 +90,19 @@ impl PointGrid {
 
     /// The points of one cell, increasing ids.
     pub(crate) fn points_in(&self, cell: [usize; 3]) -> &[u32] {
+        &self.ids[self.range(cell)]
+    }
+
+    /// The points of one cell, increasing ids, with their positions.
+    pub(crate) fn points_with_positions(&self, cell: [usize; 3]) -> (&[u32], &[DVec3]) {
+        let range = self.range(cell);
+        (&self.ids[range.clone()], &self.positions[range])
+    }
+
+    /// Where the points of `cell` lie in `ids`.
+    fn range(&self, cell: [usize; 3]) -> std::ops::Range<usize> {
         let c = self.flat(cell);
-        &self.ids[self.start[c] as usize..self.start[c + 1] as usize]
+        self.start[c] as usize..self.start[c + 1] as usize
     }
 
     /// The ids of the points within `radius` of `center` (of `points`, the set the grid was built from),

@@ -1,115 +1,109 @@
-//! Method (a), by ID buffers: each view is rasterised into an ID buffer at its own resolution, and a sample
-//! that meets the criterion's analytic parts is seen when the pixel it projects into shows its surface.
+//! Method (a), by ID buffers: a sample that meets the criterion's analytic parts is seen when the pixel it
+//! projects into, in its view's ID buffer at the view's own resolution, shows its surface; the buffer is
+//! cast only where, and only as deep as, that can decide something.
 
-use flyover_render::{IdBuffer, NO_HIT, Rasterizer, Scene, cast_pixel};
+use flyover_render::{IdBuffer, NO_HIT, Scene, View, cast_pixel, cast_wanted};
 use glam::DVec3;
 
 use crate::camera::{Camera, Pixel};
 use crate::pass::PassIndex;
+use crate::{Surface, rays};
 
-/// Per-worker scratch: the rasteriser's buffers, and two bitsets over the pass's triangles — a view's hit
-/// triangles, and the triangles sharing a vertex with them — clear between views. Read word by word, a
-/// bitset lists its triangles in increasing order (in which the neighbours and samples looked up lie
-/// mostly in increasing memory order) without sorting a buffer's worth of ids.
+/// Per-worker scratch, reused from view to view: a view's candidate samples, how far along its ray each
+/// pixel must be cast, and its ID buffer at those pixels.
 pub(crate) struct Scratch {
-    raster: Rasterizer,
-    hit: Vec<u64>,
-    listed: Vec<u64>,
+    /// `(sample, pass triangle, pixel)` of each candidate.
+    candidates: Vec<(u32, u32, Pixel)>,
+    /// Per pixel (row-major), mm along its ray; 0 for a pixel no candidate projects into.
+    limits: Vec<f32>,
+    ids: IdBuffer,
 }
 
 impl Scratch {
-    pub(crate) fn new(triangles: usize) -> Self {
-        let words = triangles.div_ceil(64);
-        Self { raster: Rasterizer::new(), hit: vec![0; words], listed: vec![0; words] }
+    pub(crate) fn new() -> Self {
+        Self { candidates: Vec::new(), limits: Vec::new(), ids: IdBuffer::misses(0, 0) }
     }
 }
 
-/// Sets in `seen` (one bit per surface sample) the samples `camera`'s view sees by its ID buffer: those of
-/// the triangles sharing a vertex with a triangle some pixel shows (a seen sample's pixel shows its own
-/// surface, so its triangle is such a neighbour), kept when they pass [`Camera::resolve`] and the pixel
-/// they project into [`shows`] them. Samples already set are not looked at again: a worker runs its
-/// views in camera order, and each sees mostly what the one before saw.
+/// Sets in `seen` (one bit per surface sample) the samples `camera`'s view sees by its ID buffer: those
+/// that pass [`Camera::resolve`] and whose pixel [`shows`] them.
 ///
-/// The buffer is rasterised only up to `far_mm` along `look` ([`far_plane_mm`] is as deep as it can
-/// matter); a pixel it leaves empty that a resolved sample projects into is cast in full, so every
-/// decision is the one the full buffer gives.
+/// The buffer is cast only at the pixels such samples project into, and only as far along each ray as
+/// [`decisive_mm`] says can matter for them ([`cast_wanted`]: bit for bit what [`flyover_render::cast`]
+/// gives there, when it is that near); a pixel that meets nothing so near is cast in full
+/// ([`cast_pixel`]). So every decision is the one the full buffer gives: no other pixel, and no farther
+/// hit, can change one. A view down the colon has most of its pixels on surface the views before it
+/// already saw, so this casts a few of its rays. Samples already set are not looked at again: a worker
+/// runs its views in camera order, and each sees mostly what the one before saw.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,
+    surface: &Surface<'_>,
     camera: &Camera,
     tolerance_mm: f64,
-    far_mm: f64,
     scratch: &mut Scratch,
     seen: &mut [u64],
 ) {
     let view = camera.view();
-    let Scratch { raster, hit, listed } = scratch;
-    let ids = raster.ids_within(scene, view, far_mm);
-    mark_candidates(ids, scene.mesh().triangles(), index, [hit, listed]);
-    let shown = |(x, y): Pixel| {
-        let i = y as usize * camera.width() as usize + x as usize;
-        match ids.triangles()[i] {
-            NO_HIT => cast_pixel(scene, view, x, y).map(|h| (h.triangle, h.depth_mm)),
-            t => Some((t, ids.depth_mm()[i])),
+    gather(index, surface, camera, tolerance_mm, seen, scratch);
+    let Scratch { candidates, limits, ids } = scratch;
+    cast_wanted(scene, view, limits, ids);
+    let samples = surface.samples();
+    for &(s, t, px) in candidates.iter() {
+        let i = pixel_index(view, px);
+        let shown = match ids.triangles()[i] {
+            NO_HIT => cast_pixel(scene, view, px.0, px.1).map(|h| (h.triangle, h.depth_mm)),
+            hit => Some((hit, ids.depth_mm()[i])),
+        };
+        if shows(shown, camera, px, t, samples.position(s), index.normal(t), tolerance_mm) {
+            seen[s as usize / 64] |= 1 << (s % 64);
         }
-    };
-    drain(listed, |t| {
-        let normal = index.normal(t);
-        let (held, positions) = index.held(t);
-        for (&s, &p) in held.iter().zip(positions) {
-            let (word, mask) = (s as usize / 64, 1u64 << (s % 64));
-            if seen[word] & mask == 0
-                && camera
-                    .resolve(p, normal)
-                    .is_some_and(|px| shows(shown(px), camera, px, t, p, normal, tolerance_mm))
-            {
-                seen[word] |= mask;
-            }
-        }
-    });
+    }
 }
 
-/// How deep (along `look`) the ID buffer of `camera`'s view must reach for the pass of `index`. A
-/// resolved point lies at most [`Camera::max_depth`] deep. Whether a triangle is a candidate depends on
-/// the hits on the triangles sharing a vertex with it, all within two of the pass's longest edges of
-/// any of its points; so hits beyond the sum never make a candidate of a triangle with a resolved
-/// sample. (How the pixel a sample projects into decides it is kept exact by casting the pixels left
-/// empty again.) A relative 1e-6 covers the rounding of the depth test.
-pub(crate) fn far_plane_mm(camera: &Camera, index: &PassIndex) -> f64 {
-    camera.max_depth() * (1.0 + 1e-6) + 2.0 * index.longest_edge_mm()
-}
-
-/// Sets in `listed` the triangles sharing a vertex with a triangle some pixel of `ids` shows. Leaves
-/// `hit` clear.
-fn mark_candidates(
-    ids: &IdBuffer,
-    triangles: &[[u32; 3]],
+/// Fills `scratch` with the view's candidates (the samples not set in `seen` that `camera` resolves) and
+/// each pixel's limit: the farthest [`decisive_mm`] of the candidates in it, 0 where there are none.
+fn gather(
     index: &PassIndex,
-    [hit, listed]: [&mut Vec<u64>; 2],
+    surface: &Surface<'_>,
+    camera: &Camera,
+    tolerance_mm: f64,
+    seen: &[u64],
+    scratch: &mut Scratch,
 ) {
-    for &t in ids.triangles() {
-        if t != NO_HIT {
-            hit[t as usize / 64] |= 1 << (t % 64);
-        }
-    }
-    drain(hit, |t| {
-        for &v in &triangles[t as usize] {
-            for &u in index.vertex_triangles(v) {
-                listed[u as usize / 64] |= 1 << (u % 64);
-            }
-        }
+    let view = camera.view();
+    let samples = surface.samples();
+    let Scratch { candidates, limits, .. } = scratch;
+    candidates.clear();
+    limits.clear();
+    limits.resize(view.pixel_count(), 0.0);
+    rays::for_each_resolved(index, surface, camera, seen, |s, t, px| {
+        candidates.push((s, t, px));
+        let reach = decisive_mm(camera, px, samples.position(s), index.normal(t), tolerance_mm) as f32;
+        let limit = &mut limits[pixel_index(view, px)];
+        *limit = limit.max(reach);
     });
 }
 
-/// Calls `each` with every bit set in `bits`, increasing, and clears them.
-fn drain(bits: &mut [u64], mut each: impl FnMut(u32)) {
-    for (w, word) in bits.iter_mut().enumerate() {
-        let mut rest = std::mem::take(word);
-        while rest != 0 {
-            each(w as u32 * 64 + rest.trailing_zeros());
-            rest &= rest - 1;
-        }
-    }
+/// Row-major index of pixel `(x, y)` of `view`.
+fn pixel_index(view: &View, (x, y): Pixel) -> usize {
+    y as usize * view.width() as usize + x as usize
+}
+
+/// How far along the ray of pixel `px` a hit can decide whether the pixel [`shows`] the point `p` (unit
+/// normal `normal`): a hit farther than the point's distance plus twice the distance from it to where
+/// the ray meets its plane, plus the tolerance, is too far from `p` to show it, and cannot be on `p`'s
+/// own triangle, which the ray meets on that plane. A relative 1e-4 and 1 µm cover rounding.
+fn decisive_mm(camera: &Camera, px: Pixel, p: DVec3, normal: DVec3, tolerance_mm: f64) -> f64 {
+    let (origin, ray) = (camera.position(), camera.pixel_ray(px));
+    let towards = normal.dot(ray);
+    let off_plane = if towards < 0.0 {
+        let on_plane = origin + ray * (normal.dot(p - origin) / towards);
+        on_plane.distance(p)
+    } else {
+        0.0
+    };
+    (origin.distance(p) + 2.0 * off_plane + tolerance_mm) * (1.0 + 1e-4) + 1e-3
 }
 
 /// Whether a pixel `px` showing `shown` (the triangle and depth its ray hits first, `None` for nothing)
@@ -144,4 +138,63 @@ fn shows(
     let on_plane = origin + ray * (normal.dot(p - origin) / towards);
     let hit = origin + ray * f64::from(depth);
     normal.dot(hit - p) <= tolerance_mm && hit.distance(p) <= 2.0 * on_plane.distance(p) + tolerance_mm
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use flyover_render::cast;
+
+    use super::*;
+    use crate::testing::with_small_passes;
+    use crate::{CoverageParams, Pass};
+
+    /// Casting only the candidates' pixels, each only as deep as [`decisive_mm`], decides nothing: on
+    /// every 6th view of the small phantom's fly-through (whole surface) and fly-over (each half), every
+    /// view sees exactly the samples that its full ID buffer ([`cast`]) shows — while the limits do cut
+    /// rays short that the full cast takes to a hit, and most pixels are not cast at all.
+    #[test]
+    fn casting_candidates_pixels_to_their_limits_decides_as_the_full_buffer() {
+        let params = CoverageParams::default();
+        with_small_passes(6, &params, |surface, passes| check_casting(surface, passes, &params));
+    }
+
+    fn check_casting(surface: &Surface<'_>, passes: &[Pass<'_>], params: &CoverageParams) {
+        let (footprint, tolerance) = (params.max_footprint_mm2, params.occlusion_tolerance_mm);
+        let words = surface.sample_count().div_ceil(64);
+        let (mut seen_total, mut cut_short, mut cast_pixels, mut pixels) = (0, 0, 0, 0);
+        for (i, pass) in passes.iter().enumerate() {
+            let index = PassIndex::new(surface, pass, i).unwrap();
+            let scene = pass.scene();
+            let mut scratch = Scratch::new();
+            for view in pass.views() {
+                let camera = Camera::new(view, footprint);
+                let mut limited = vec![0u64; words];
+                seen_by_view(scene, &index, surface, &camera, tolerance, &mut scratch, &mut limited);
+                // The same candidates decided on the full buffer.
+                let full = cast(scene, view);
+                let mut by_full = vec![0u64; words];
+                rays::for_each_resolved(&index, surface, &camera, &vec![0u64; words], |s, t, px| {
+                    let shown = full.hit(px.0, px.1).map(|h| (h.triangle, h.depth_mm));
+                    if shows(shown, &camera, px, t, surface.samples().position(s), index.normal(t), tolerance)
+                    {
+                        by_full[s as usize / 64] |= 1 << (s % 64);
+                    }
+                });
+                assert_eq!(limited, by_full, "pass {i}, view {view:?}");
+                seen_total += limited.iter().map(|w| w.count_ones()).sum::<u32>();
+                // What the limits left out: asked pixels whose hit lies beyond their limit.
+                let asked = scratch.limits.iter().enumerate().filter(|&(_, &l)| l > 0.0);
+                for (p, _) in asked {
+                    cast_pixels += 1;
+                    cut_short +=
+                        usize::from(scratch.ids.triangles()[p] == NO_HIT && full.triangles()[p] != NO_HIT);
+                }
+                pixels += view.pixel_count();
+            }
+        }
+        eprintln!("{seen_total} samples seen; {cast_pixels} of {pixels} pixels cast, {cut_short} cut short");
+        assert!(seen_total > 10_000 && cut_short > 100, "{seen_total} seen, {cut_short} cut short");
+        assert!(cast_pixels * 2 < pixels, "{cast_pixels} of {pixels} pixels cast");
+    }
 }

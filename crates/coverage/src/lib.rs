@@ -44,24 +44,25 @@
 //! `a`, default 0.5 mm²), each worth `A / n²`. Both methods decide the same criterion for the same
 //! samples; parts 1–3 are the same closed-form test in both, they differ in how they decide part 4:
 //!
-//! - [`Method::IdBuffer`] (a) renders each view's ID buffer (per pixel centre the triangle its primary
+//! - [`Method::IdBuffer`] (a) uses each view's ID buffer (per pixel centre the triangle its primary
 //!   ray meets first, at the view's resolution) and takes the line of sight to be the ray of the pixel `p`
 //!   projects into: `p` is unoccluded when what that pixel shows stands no more than the tolerance in
-//!   front of `p`'s plane (its own triangle, the surface around it, or nothing). Samples are only looked
-//!   at on the triangles sharing a vertex with a triangle some pixel shows (so the mesh must be welded, as
-//!   the pipeline's are). It differs from (b) only where a pixel straddles a silhouette, by less than a
-//!   pixel on either side. The buffer is rasterised ([`flyover_render::Rasterizer`]: the triangles in the
-//!   view's frustum into a depth buffer, the same answer per pixel as casting its ray, up to rounding at
-//!   shared edges) rather than cast: a 128² view down the colon has far more pixels than the near
-//!   surface has triangles a pixel wide, so drawing triangles costs a fraction of casting rays. It is
-//!   drawn only as deep as it can matter (a far plane at the deepest resolved depth plus two of the
-//!   mesh's longest edges, see `idbuffer::far_plane_mm`), and a pixel left empty that a resolved sample
-//!   falls in is cast in full, so the answer is the one the full buffer gives. Cost: the triangles in the
-//!   view's frustum up to that plane, plus its visible samples.
+//!   front of `p`'s plane (its own triangle, the surface around it, or nothing), and lies about as far
+//!   from `p` as that ray meets `p`'s plane. It differs from (b) only where a pixel straddles a
+//!   silhouette, by less than a pixel on either side. The buffer is cast only at the pixels the view's
+//!   candidates (the samples passing 1–3 that no earlier view of the same worker saw) project into, and
+//!   each such ray only as far as a hit could still decide one of them
+//!   ([`flyover_render::cast_wanted`]; a ray that meets nothing so near is cast again in full): no other
+//!   pixel and no farther hit can change a decision, so every decision is the one the full buffer gives
+//!   (a test checks this view by view). A view down the colon has most of its pixels on surface the
+//!   views before it already saw, so this casts about a tenth of its pixels. Cost: the samples in the
+//!   region the view can resolve, plus one ray per pixel its candidates fall in (rays of a tile with many
+//!   go as one packet).
 //! - [`Method::Rays`] (b) scans the samples in the region the view can resolve (its pyramid, cut at the
 //!   depth beyond which nothing is resolved) and casts one occlusion ray from the camera to each that
 //!   passes 1–3, which stops just past the sample (a surface beyond it is behind the sample's plane).
-//!   Exact, and far slower: the reference (a) is checked against.
+//!   Exact, and slower (a ray per sample rather than per pixel, and single rays rather than packets):
+//!   the reference (a) is checked against.
 //!
 //! A triangle's seen share is the share of its samples seen. Unseen patches are the triangles less than
 //! half seen, connected through shared edges; a patch's area is its triangles' unseen area. Arc positions
@@ -121,6 +122,8 @@ mod rays;
 mod report;
 mod samples;
 mod surface;
+#[cfg(test)]
+mod testing;
 
 pub use coverage::{ArcBin, Coverage, Method, agreement_pp, measure_coverage};
 pub use error::CoverageError;

@@ -52,22 +52,12 @@ impl<'a> Pass<'a> {
     }
 }
 
-/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample, the
-/// samples each of its triangles holds, its triangles' unit normals, and its vertices' triangles.
+/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample, and
+/// its triangles' unit normals.
 pub(crate) struct PassIndex {
     /// Per whole-surface sample: the pass triangle holding it, or [`NOT_IN_PASS`].
     owner: Vec<u32>,
-    /// Samples held by pass triangle `t`: `held[held_start[t] .. held_start[t + 1]]`, increasing.
-    held_start: Vec<u32>,
-    held: Vec<u32>,
-    /// Positions of the `held` samples, in the same order: a triangle's samples lie together in memory.
-    held_positions: Vec<DVec3>,
     normals: Vec<DVec3>,
-    /// Triangles of pass vertex `v`: `vertex_triangles[vertex_start[v] .. vertex_start[v + 1]]`.
-    vertex_start: Vec<u32>,
-    vertex_triangles: Vec<u32>,
-    /// The longest edge of the pass's triangles, mm: no point of a triangle is farther from its corners.
-    longest_edge_mm: f64,
 }
 
 impl PassIndex {
@@ -113,28 +103,9 @@ impl PassIndex {
                 }
             }
         }
-        let (held_start, held) = group(owner.iter().copied(), mesh.triangle_count());
-        let held_positions = held.iter().map(|&s| samples.position(s)).collect();
         let normals =
             (0..mesh.triangle_count()).map(|t| mesh.face_area_vector(t).normalize_or_zero()).collect();
-        let corners_of = mesh.triangles().iter().enumerate().flat_map(|(t, tri)| tri.map(|v| (v, t as u32)));
-        let (vertex_start, vertex_triangles) = group_pairs(corners_of, mesh.vertex_count());
-        let longest_edge_mm = (0..mesh.triangle_count())
-            .map(|t| {
-                let [a, b, c] = mesh.corners(t);
-                a.distance(b).max(b.distance(c)).max(c.distance(a))
-            })
-            .fold(0.0, f64::max);
-        Ok(Self {
-            owner,
-            held_start,
-            held,
-            held_positions,
-            normals,
-            vertex_start,
-            vertex_triangles,
-            longest_edge_mm,
-        })
+        Ok(Self { owner, normals })
     }
 
     /// The pass triangle holding sample `s`, or [`NOT_IN_PASS`].
@@ -142,26 +113,9 @@ impl PassIndex {
         self.owner[s as usize]
     }
 
-    /// The whole-surface samples pass triangle `t` holds, and their positions.
-    pub(crate) fn held(&self, t: u32) -> (&[u32], &[DVec3]) {
-        let range = self.held_start[t as usize] as usize..self.held_start[t as usize + 1] as usize;
-        (&self.held[range.clone()], &self.held_positions[range])
-    }
-
-    /// The longest edge of the pass's triangles, mm.
-    pub(crate) fn longest_edge_mm(&self) -> f64 {
-        self.longest_edge_mm
-    }
-
     /// Unit normal (into the lumen) of pass triangle `t`; zero for a degenerate one.
     pub(crate) fn normal(&self, t: u32) -> DVec3 {
         self.normals[t as usize]
-    }
-
-    /// The pass triangles using vertex `v`.
-    pub(crate) fn vertex_triangles(&self, v: u32) -> &[u32] {
-        let v = v as usize;
-        &self.vertex_triangles[self.vertex_start[v] as usize..self.vertex_start[v + 1] as usize]
     }
 }
 
@@ -184,30 +138,6 @@ fn contains([a, b, c]: [DVec3; 3], p: DVec3) -> bool {
         && off_plane <= PLANE_SLACK_MM
 }
 
-/// For per-item keys (`NOT_IN_PASS` skipped), the items of each key `0 .. keys` as a compressed list.
-fn group(keys: impl Iterator<Item = u32> + Clone, count: usize) -> (Vec<u32>, Vec<u32>) {
-    let pairs = keys.enumerate().filter(|&(_, k)| k != NOT_IN_PASS).map(|(item, k)| (k, item as u32));
-    group_pairs(pairs, count)
-}
-
-/// `(key, item)` pairs as a compressed list of each key's items, in the order given.
-fn group_pairs(pairs: impl Iterator<Item = (u32, u32)> + Clone, count: usize) -> (Vec<u32>, Vec<u32>) {
-    let mut start = vec![0u32; count + 1];
-    for (k, _) in pairs.clone() {
-        start[k as usize + 1] += 1;
-    }
-    for k in 1..start.len() {
-        start[k] += start[k - 1];
-    }
-    let mut next = start.clone();
-    let mut items = vec![0u32; start[count] as usize];
-    for (k, item) in pairs {
-        items[next[k as usize] as usize] = item;
-        next[k as usize] += 1;
-    }
-    (start, items)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -220,12 +150,5 @@ mod tests {
         assert!(!contains(piece, DVec3::new(0.6, 0.5, 0.0)));
         assert!(!contains(piece, DVec3::new(0.2, 0.3, 0.05)), "off the plane");
         assert!(!contains([DVec3::ZERO, DVec3::X, DVec3::X * 2.0], DVec3::X), "degenerate");
-    }
-
-    #[test]
-    fn grouping_keeps_order_and_skips_the_absent() {
-        let (start, items) = group([2, NOT_IN_PASS, 0, 2, 1].into_iter(), 3);
-        assert_eq!(start, vec![0, 1, 2, 4]);
-        assert_eq!(items, vec![2, 4, 0, 3]);
     }
 }

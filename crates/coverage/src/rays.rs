@@ -5,7 +5,7 @@ use flyover_render::Scene;
 use glam::DVec3;
 
 use crate::Surface;
-use crate::camera::Camera;
+use crate::camera::{Camera, Pixel};
 use crate::grid::PointGrid;
 use crate::pass::{NOT_IN_PASS, PassIndex};
 
@@ -27,7 +27,28 @@ pub(crate) fn seen_by_view(
     beyond: f64,
     seen: &mut [u64],
 ) {
-    let (samples, grid) = (surface.samples(), surface.grid());
+    let samples = surface.samples();
+    let mut sees = Vec::new();
+    for_each_resolved(index, surface, camera, seen, |s, t, _| sees.push((s, t)));
+    for (s, t) in sees {
+        if unoccluded(scene, camera.position(), samples.position(s), index.normal(t), tolerance_mm, beyond) {
+            seen[s as usize / 64] |= 1 << (s % 64);
+        }
+    }
+}
+
+/// Calls `candidate(s, t, pixel)` for every sample `s` of the pass not yet set in `seen` that `camera`
+/// resolves ([`Camera::resolve`], with the unit normal of pass triangle `t` holding it; `pixel` the one
+/// it projects into), found through the sample grid: every cell that may hold a resolved point is
+/// scanned. Both methods find their candidates so; they differ only in how they decide occlusion.
+pub(crate) fn for_each_resolved(
+    index: &PassIndex,
+    surface: &Surface<'_>,
+    camera: &Camera,
+    seen: &[u64],
+    mut candidate: impl FnMut(u32, u32, Pixel),
+) {
+    let grid = surface.grid();
     let reach = camera.reach();
     let (lo, hi) = reach.bounds();
     for cell in PointGrid::cells(grid.cells_overlapping(lo, hi)) {
@@ -35,18 +56,18 @@ pub(crate) fn seen_by_view(
         if !reach.may_hold(cell_lo, cell_hi) {
             continue;
         }
-        for &s in grid.points_in(cell) {
-            let t = index.owner(s);
-            let (word, mask) = (s as usize / 64, 1u64 << (s % 64));
-            if t == NOT_IN_PASS || seen[word] & mask != 0 {
+        let (ids, positions) = grid.points_with_positions(cell);
+        for (&s, &p) in ids.iter().zip(positions) {
+            // Cheapest first: the seen bits are the smallest array, the owners come next.
+            if seen[s as usize / 64] >> (s % 64) & 1 == 1 {
                 continue;
             }
-            let p = samples.position(s);
-            let normal = index.normal(t);
-            if camera.resolve(p, normal).is_some()
-                && unoccluded(scene, camera.position(), p, normal, tolerance_mm, beyond)
-            {
-                seen[word] |= mask;
+            let t = index.owner(s);
+            if t == NOT_IN_PASS {
+                continue;
+            }
+            if let Some(px) = camera.resolve(p, || index.normal(t)) {
+                candidate(s, t, px);
             }
         }
     }
@@ -74,4 +95,39 @@ fn unoccluded(
         let first = camera + towards.normalize() * f64::from(hit.depth_mm);
         normal.dot(first - p) <= tolerance_mm
     })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::CoverageParams;
+    use crate::testing::with_small_passes;
+
+    /// Stopping the occlusion rays just past their samples decides nothing: on every 24th view of the
+    /// small phantom's fly-through (whole surface) and fly-over (each half), every view sees exactly the
+    /// same samples as with unlimited rays.
+    #[test]
+    fn occlusion_rays_stopped_past_their_samples_decide_as_unlimited_ones() {
+        let params = CoverageParams::default();
+        with_small_passes(24, &params, |surface, passes| {
+            let mut seen = 0;
+            for (i, pass) in passes.iter().enumerate() {
+                let index = PassIndex::new(surface, pass, i).unwrap();
+                for view in pass.views() {
+                    let camera = Camera::new(view, params.max_footprint_mm2);
+                    let by_rays = |beyond| {
+                        let mut bits = vec![0u64; surface.sample_count().div_ceil(64)];
+                        let tolerance = params.occlusion_tolerance_mm;
+                        seen_by_view(pass.scene(), &index, surface, &camera, tolerance, beyond, &mut bits);
+                        bits
+                    };
+                    let limited = by_rays(BEYOND_SAMPLE);
+                    assert_eq!(limited, by_rays(f64::INFINITY), "pass {i}, view {view:?}");
+                    seen += limited.iter().map(|w| w.count_ones()).sum::<u32>();
+                }
+            }
+            assert!(seen > 5_000, "{seen} samples seen");
+        });
+    }
 }

@@ -6,7 +6,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::packet::{Packet, TILE};
-use crate::scene::NO_SLOT;
+use crate::scene::{NO_SLOT, Pending, with_stack};
 use crate::{RenderError, RenderStats, Scene, View};
 
 /// Tile rows per band, the unit of parallel work.
@@ -110,8 +110,8 @@ impl IdBuffer {
         })
     }
 
-    /// A buffer of misses.
-    pub(crate) fn misses(width: u32, height: u32) -> Self {
+    /// A `width × height` buffer of misses.
+    pub fn misses(width: u32, height: u32) -> Self {
         let mut ids =
             Self { width, height, triangles: Vec::new(), depth_mm: Vec::new(), front_facing: Vec::new() };
         ids.reset(width, height);
@@ -170,7 +170,76 @@ pub fn cast_pixel(scene: &Scene<'_>, view: &View, x: u32, y: u32) -> Option<Hit>
     if x >= view.width() || y >= view.height() {
         return None;
     }
-    scene.first_hit_unit(view.position(), view.ray_direction(x, y))
+    with_stack(|stack| scene.first_hit_unit(view.position(), view.ray_direction(x, y), f32::INFINITY, stack))
+}
+
+/// Pixels asked about in a tile from which casting the whole tile as one packet costs less than casting
+/// them one by one (measured on the `clinical` phantom's coverage views).
+const PACKET_FROM: u32 = 16;
+
+/// The answers of [`cast`] at the pixels of `view` it is asked about, each ray looking only as far as
+/// that pixel's limit: `limits[y · width + x]` mm along the ray (0, negative or NaN: the pixel is not
+/// asked about). Written into `ids`, which becomes a `width × height` buffer (keeping its allocations):
+/// an asked pixel holds what [`cast`] gives it when that hit lies within its limit, bit for bit, and a
+/// miss otherwise; every other pixel a miss. For ID buffers needed at a scattered few pixels, only as
+/// deep as a question about them reaches: an 8 × 8 tile with many asked pixels is cast as a packet, the
+/// others one ray each. On the calling thread.
+///
+/// # Panics
+/// If `limits` has fewer entries than the view has pixels.
+pub fn cast_wanted(scene: &Scene<'_>, view: &View, limits: &[f32], ids: &mut IdBuffer) {
+    with_stack(|stack| cast_wanted_with(scene, view, limits, ids, stack));
+}
+
+/// [`cast_wanted`] with the traversal stack given.
+fn cast_wanted_with(
+    scene: &Scene<'_>,
+    view: &View,
+    limits: &[f32],
+    ids: &mut IdBuffer,
+    stack: &mut Vec<Pending>,
+) {
+    let (width, height) = (view.width(), view.height());
+    assert!(limits.len() >= view.pixel_count(), "{} limits for {} pixels", limits.len(), view.pixel_count());
+    ids.reset(width, height);
+    // NaN becomes 0: not asked.
+    let limit = |x: u32, y: u32| limits[y as usize * width as usize + x as usize].max(0.0);
+    let rays = view.rays();
+    for y0 in (0..height).step_by(TILE as usize) {
+        for x0 in (0..width).step_by(TILE as usize) {
+            let (tw, th) = (TILE.min(width - x0), TILE.min(height - y0));
+            let asked = || {
+                (y0..y0 + th)
+                    .flat_map(move |y| (x0..x0 + tw).map(move |x| (x, y)))
+                    .filter(|&(x, y)| limit(x, y) > 0.0)
+            };
+            let count = asked().count() as u32;
+            static PF: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
+            if count
+                >= *PF.get_or_init(|| {
+                    std::env::var("PF").ok().and_then(|s| s.parse().ok()).unwrap_or(PACKET_FROM)
+                })
+            {
+                // The packet spans only the asked pixels' box within the tile: its frustum is the tighter.
+                let (lo, hi) = asked().fold(((x0 + tw, y0 + th), (x0, y0)), |(lo, hi), (x, y)| {
+                    ((lo.0.min(x), lo.1.min(y)), (hi.0.max(x), hi.1.max(y)))
+                });
+                let mut packet = Packet::new(&rays, lo.0, lo.1, hi.0 - lo.0 + 1, hi.1 - lo.1 + 1);
+                packet.limit_rays(limit);
+                scene.trace_packet(&mut packet, stack);
+                for (x, y, slot, t, direction) in packet.results().filter(|r| r.2 != NO_SLOT) {
+                    ids.set(y as usize * width as usize + x as usize, scene.hit(slot, t, direction));
+                }
+            } else if count > 0 {
+                for (x, y) in asked() {
+                    let direction = view.ray_direction(x, y);
+                    if let Some(hit) = scene.first_hit_unit(view.position(), direction, limit(x, y), stack) {
+                        ids.set(y as usize * width as usize + x as usize, hit);
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// [`cast`] with every ray stopped at the far plane `far_mm` (≥ 0, possibly infinite) along `look`.

@@ -78,12 +78,6 @@ impl KernelTriangle {
         false
     }
 
-    /// The corners `v0, v0 + e1, v0 + e2` (in `f32`, as the kernel tests them).
-    pub(crate) fn corners(&self) -> [[f32; 3]; 3] {
-        let add = |e: [f32; 3]| [self.v0[0] + e[0], self.v0[1] + e[1], self.v0[2] + e[2]];
-        [self.v0, add(self.e1), add(self.e2)]
-    }
-
     /// Whether the lumen side faces a ray running along `direction`.
     pub(crate) fn faces(&self, direction: [f32; 3]) -> bool {
         dot(self.n, direction) > 0.0

@@ -5,9 +5,8 @@
 //! camera frame; [`views_of`] makes them from `flyover-camera`'s frames at an image size). Produces, per
 //! view: an [`IdBuffer`] ([`cast`]: per pixel the mesh triangle id its primary ray
 //! hits first, the distance in mm and whether the hit is front-facing; [`cast_within`] stops the rays at a
-//! far plane, [`cast_pixel`] gives one pixel's answer alone; a [`Rasterizer`] gives [`cast_within`]'s answer by
-//! drawing the triangles in the view's frustum into a depth buffer, which is cheaper for small views of
-//! many small triangles, as coverage measures them) and a shaded [`Image`] ([`shade`] /
+//! far plane, [`cast_pixel`] gives one pixel's answer alone, [`cast_wanted`] the answers at a chosen few
+//! pixels, each ray only as deep as asked, as coverage needs them) and a shaded [`Image`] ([`shade`] /
 //! [`render`]: headlight Phong, optionally coloured per triangle by ring, half or coverage), with
 //! [`RenderStats`] (rays cast, seconds, rays per second). [`side_by_side`] composes the two halves of a
 //! fly-over as the paper's Fig. 5; [`write_png`], [`write_png_frames`] and [`write_gif`] write frames and
@@ -58,21 +57,19 @@ mod export;
 mod frames;
 mod kernel;
 mod packet;
-mod raster;
 mod scene;
 mod shade;
 mod stats;
 mod summary;
 mod view;
 
-pub use cast::{Hit, IdBuffer, NO_HIT, cast, cast_pixel, cast_views, cast_within};
+pub use cast::{Hit, IdBuffer, NO_HIT, cast, cast_pixel, cast_views, cast_wanted, cast_within};
 pub use compose::{Image, image_from_rgb, side_by_side};
 pub use error::RenderError;
 pub use export::{
     ExportError, write_gif, write_gif_to, write_png, write_png_frames, write_png_to, write_views_json,
 };
 pub use frames::{view_of, views_of};
-pub use raster::Rasterizer;
 pub use scene::Scene;
 pub use shade::{Rendering, ShadeParams, render, shade};
 pub use stats::RenderStats;

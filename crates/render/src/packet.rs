@@ -94,6 +94,20 @@ impl Packet {
         }
     }
 
+    /// Limits the ray of each pixel `(x, y)` to `limit(x, y)` mm along it: it then records only hits up
+    /// to there, and none at all for a limit of 0 (a pixel not asked about). A block whose rays are all
+    /// limited to 0 is skipped.
+    pub(crate) fn limit_rays(&mut self, limit: impl Fn(u32, u32) -> f32) {
+        for lane in 0..LANES {
+            self.tmax[lane] = self.pixels[lane].map_or(0.0, |(x, y)| limit(x, y));
+        }
+        for (block, frustum) in self.blocks.iter_mut().enumerate() {
+            if self.tmax[block * BLOCK_LANES..(block + 1) * BLOCK_LANES].iter().all(|&t| t <= 0.0) {
+                *frustum = None;
+            }
+        }
+    }
+
     /// Squared distance beyond which nothing can improve any ray: the farthest hit so far, widened by
     /// the slack; infinite while some ray has no hit.
     pub(crate) fn far2(&self) -> f32 {

@@ -127,7 +127,7 @@ impl<'m> Scene<'m> {
     pub fn first_hit_within(&self, origin: DVec3, direction: DVec3, max_mm: f64) -> Option<Hit> {
         let max_t = reach(max_mm)?;
         let (o, d) = ray_of(origin, direction.try_normalize()?)?;
-        let (t, slot) = self.trace_ray(o, d, max_t, Stop::AtNearest);
+        let (t, slot) = with_stack(|stack| self.trace_ray(o, d, max_t, Stop::AtNearest, stack));
         (slot != NO_SLOT).then(|| self.hit(slot, t, d))
     }
 
@@ -140,14 +140,21 @@ impl<'m> Scene<'m> {
         let (Some(max_t), Some((o, d))) = (reach(max_mm), ray) else {
             return false;
         };
-        self.trace_ray(o, d, max_t, Stop::AtFirst).1 != NO_SLOT
+        with_stack(|stack| self.trace_ray(o, d, max_t, Stop::AtFirst, stack)).1 != NO_SLOT
     }
 
-    /// The first hit of the ray from `origin` along the unit `direction`, taken to `f32` as the packets
-    /// take their rays (without normalising again), so that it is bit for bit a pixel's answer.
-    pub(crate) fn first_hit_unit(&self, origin: DVec3, direction: DVec3) -> Option<Hit> {
+    /// The first hit no farther than `max_t` of the ray from `origin` along the unit `direction`, taken
+    /// to `f32` as the packets take their rays (without normalising again), so that it is bit for bit a
+    /// pixel's answer.
+    pub(crate) fn first_hit_unit(
+        &self,
+        origin: DVec3,
+        direction: DVec3,
+        max_t: f32,
+        stack: &mut Vec<Pending>,
+    ) -> Option<Hit> {
         let (o, d) = ray_of(origin, direction)?;
-        let (t, slot) = self.trace_ray(o, d, f32::INFINITY, Stop::AtNearest);
+        let (t, slot) = self.trace_ray(o, d, max_t, Stop::AtNearest, stack);
         (slot != NO_SLOT).then(|| self.hit(slot, t, d))
     }
 
@@ -157,55 +164,21 @@ impl<'m> Scene<'m> {
         Hit { triangle: self.mesh_ids[s], depth_mm: t, front_facing: self.kernel[s].faces(direction) }
     }
 
-    /// The triangle in BVH slot `slot`.
-    pub(crate) fn kernel_triangle(&self, slot: u32) -> &KernelTriangle {
-        &self.kernel[slot as usize]
-    }
-
-    /// Appends to `slots` every BVH slot whose leaf box reaches into the convex region `inside`
-    /// (half-spaces `n · x ≥ c` with `x` relative to `origin`), leaves in BVH order. Boxes are decoded
-    /// padded ([`child_boxes`]), so no triangle that reaches into the region is left out; some that do not
-    /// come along. The order is the traversal's; `stack` is scratch.
-    pub(crate) fn slots_in(
-        &self,
-        origin: [f32; 3],
-        inside: &[([f32; 3], f32)],
-        slots: &mut Vec<u32>,
-        stack: &mut Vec<u32>,
-    ) {
-        stack.clear();
-        stack.push(0);
-        while let Some(index) = stack.pop() {
-            let node = &self.bvh.nodes[index as usize];
-            let (lo, hi, present) = child_boxes(node, origin);
-            let mut reaches = present;
-            for &(n, c) in inside {
-                for child in 0..WIDTH {
-                    // The corner of the box farthest along n.
-                    let mut best = 0.0;
-                    for axis in 0..3 {
-                        best += n[axis] * if n[axis] > 0.0 { hi[axis][child] } else { lo[axis][child] };
-                    }
-                    reaches[child] &= best >= c;
-                }
-            }
-            for child in (0..WIDTH).filter(|&c| reaches[c]) {
-                if node.is_leaf(child) {
-                    let (first, count) = node.child_primitives(child);
-                    slots.extend(first..first + count);
-                } else {
-                    stack.push(node.child_node_index(child));
-                }
-            }
-        }
-    }
-
     /// Nearest `(t, slot)` with `t ≤ max_t` along one ray from `o` along unit `d`, nearest boxes first by
     /// slab tests; or, with [`Stop::AtFirst`], the first such hit met. `(max_t, NO_SLOT)` for none.
-    fn trace_ray(&self, o: [f32; 3], d: [f32; 3], max_t: f32, stop: Stop) -> (f32, u32) {
+    /// `stack` is scratch.
+    fn trace_ray(
+        &self,
+        o: [f32; 3],
+        d: [f32; 3],
+        max_t: f32,
+        stop: Stop,
+        stack: &mut Vec<Pending>,
+    ) -> (f32, u32) {
         let inv = d.map(|c| 1.0 / c);
         let (mut best_t, mut best_slot) = (max_t, NO_SLOT);
-        let mut stack = vec![Pending { first: 0, count: 0, near: 0.0 }];
+        stack.clear();
+        stack.push(Pending { first: 0, count: 0, near: 0.0 });
         while let Some(next) = stack.pop() {
             // The slack covers the rounding of the kernel's distances, as the packets' does.
             let limit = best_t * (1.0 + CULL_SLACK);
@@ -231,7 +204,7 @@ impl<'m> Scene<'m> {
                 present[c]
                     .then(|| slab([0, 1, 2].map(|a| lo[a][c]), [0, 1, 2].map(|a| hi[a][c]), inv, limit))?
             });
-            push_children(&mut stack, node, entries);
+            push_children(stack, node, entries);
         }
         (best_t, best_slot)
     }
@@ -260,6 +233,15 @@ impl<'m> Scene<'m> {
             push_children(stack, node, packet.reach2(node, far2));
         }
     }
+}
+
+/// Runs `trace` with this thread's traversal stack: a single-ray query then allocates nothing (coverage's
+/// occlusion rays are millions of short queries, where an allocation each showed in profiles).
+pub(crate) fn with_stack<R>(trace: impl FnOnce(&mut Vec<Pending>) -> R) -> R {
+    thread_local! {
+        static STACK: std::cell::RefCell<Vec<Pending>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    STACK.with(|stack| trace(&mut stack.borrow_mut()))
 }
 
 /// When a single-ray traversal may stop.

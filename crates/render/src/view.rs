@@ -266,18 +266,6 @@ impl RayGrid {
         self.rows[y as usize]
     }
 
-    /// The camera axes `(look, right, up')` the offsets are taken along.
-    pub(crate) fn axes(&self) -> [DVec3; 3] {
-        [self.frame.look, self.frame.right, self.frame.up]
-    }
-
-    /// The column and row offsets as lines in the pixel index, `([a₀, a₁], [b₀, b₁])` with
-    /// `column(x) = a₀ + a₁·x` and `row(y) = b₀ + b₁·y` (up to rounding): what a rasteriser steps along.
-    pub(crate) fn offset_lines(&self) -> ([f64; 2], [f64; 2]) {
-        let Frame { t, width, height, .. } = self.frame;
-        ([t * (1.0 - width) / height, 2.0 * t / height], [t * (height - 1.0) / height, -2.0 * t / height])
-    }
-
     /// Unit direction through the centre of pixel `(x, y)`.
     pub(crate) fn direction(&self, x: u32, y: u32) -> DVec3 {
         DVec3::from(self.direction_at(self.column(x), self.row(y)))

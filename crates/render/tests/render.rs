@@ -3,8 +3,8 @@
 
 use flyover_mesh::{MeshParams, SurfaceMesh, extract_surface};
 use flyover_render::{
-    ExportError, IdBuffer, Image, NO_HIT, Rasterizer, RenderError, Scene, ShadeParams, View, cast,
-    cast_pixel, cast_views, cast_within, render, shade, summary, write_gif, write_png, write_png_frames,
+    ExportError, IdBuffer, Image, NO_HIT, RenderError, Scene, ShadeParams, View, cast, cast_pixel,
+    cast_views, cast_wanted, cast_within, render, shade, summary, write_gif, write_png, write_png_frames,
     write_views_json,
 };
 use flyover_volume::{Geometry, SegmentParams, Volume, segment};
@@ -209,35 +209,10 @@ fn short_single_rays_agree_with_the_unlimited_one_and_with_brute_force() {
     assert!(!scene.occluded(origin, DVec3::ZERO, 10.0));
 }
 
-/// Pixels where a rasterised buffer and a cast one disagree, after checking that each disagreement is
-/// rounding: both hit, at the same depth to 1e-4 mm, on triangles sharing a corner (a ray through their
-/// common edge or vertex). Agreeing pixels must agree in depth to `f32` rounding and in facing.
-fn rounding_disagreements(mesh: &SurfaceMesh, cast: &IdBuffer, raster: &IdBuffer) -> usize {
-    let mut differ = 0;
-    for (i, (c, r)) in cast.hits().zip(raster.hits()).enumerate() {
-        match (c, r) {
-            (None, None) => {}
-            (Some(c), Some(r)) if c.triangle == r.triangle => {
-                assert!((c.depth_mm - r.depth_mm).abs() <= 1e-5 * c.depth_mm, "pixel {i}: {c:?} vs {r:?}");
-                assert_eq!(c.front_facing, r.front_facing, "pixel {i}");
-            }
-            (Some(c), Some(r)) => {
-                let [a, b] = [c, r].map(|h| mesh.triangles()[h.triangle as usize]);
-                assert!(a.iter().any(|v| b.contains(v)), "pixel {i}: {c:?} vs {r:?} are not neighbours");
-                assert!((c.depth_mm - r.depth_mm).abs() < 1e-4, "pixel {i}: {c:?} vs {r:?}");
-                differ += 1;
-            }
-            (c, r) => panic!("pixel {i}: cast {c:?}, rasterised {r:?}"),
-        }
-    }
-    differ
-}
-
 #[test]
-fn rasterised_ids_are_the_cast_ones() {
+fn wanted_pixels_get_the_cast_answers_within_their_limits() {
     let mesh = ball();
     let scene = Scene::new(&mesh).unwrap();
-    let mut raster = Rasterizer::new();
     // Inside looking at near and far walls, a 170° view whose edge triangles straddle the camera plane,
     // the outside of the ball (back faces, misses around it), and odd sizes.
     let views = [
@@ -246,34 +221,33 @@ fn rasterised_ids_are_the_cast_ones() {
         View::looking(DVec3::new(12.0, 12.0, -20.0), DVec3::Z, DVec3::Y, 40.0, 31, 13),
         View::looking(DVec3::new(12.5, 11.5, 12.2), DVec3::NEG_Y, DVec3::X, 90.0, 128, 128),
     ];
-    let mut differ = 0;
-    let mut pixels = 0;
+    let mut ids = IdBuffer::misses(1, 1);
+    // Every pixel (whole tiles go as packets), every 7th (one ray each), a dense corner; limits of
+    // nothing, the whole ray, and depths that cut some rays short.
+    let patterns: [fn(usize) -> f32; 4] = [
+        |_| f32::INFINITY,
+        |i| if i % 7 == 0 { f32::INFINITY } else { 0.0 },
+        |i| if i % 128 < 40 { 6.0 + (i % 11) as f32 } else { f32::NAN },
+        |i| if i % 3 == 0 { 9.0 } else { -1.0 },
+    ];
+    let (mut kept, mut cut) = (0, 0);
     for view in views {
         let view = view.unwrap();
-        for far in [f64::INFINITY, 9.0, 0.0] {
-            let cast = cast_within(&scene, &view, far);
-            let ids = raster.ids_within(&scene, &view, far);
+        let full = cast(&scene, &view);
+        for limit_of in patterns {
+            let limits: Vec<f32> = (0..view.pixel_count()).map(limit_of).collect();
+            cast_wanted(&scene, &view, &limits, &mut ids);
             assert_eq!((ids.width(), ids.height()), (view.width(), view.height()));
-            differ += rounding_disagreements(&mesh, &cast, ids);
-            pixels += view.pixel_count();
+            for (i, (got, all)) in ids.hits().zip(full.hits()).enumerate() {
+                let limit = limits[i];
+                let expected = all.filter(|h| limit > 0.0 && h.depth_mm <= limit);
+                assert_eq!(got, expected, "pixel {i}, limit {limit}");
+                kept += usize::from(expected.is_some());
+                cut += usize::from(limit > 0.0 && all.is_some() && expected.is_none());
+            }
         }
-        assert!(raster.triangles_drawn() == 0, "a far plane at the camera draws nothing");
     }
-    // Rays through shared edges are the only disagreements, and they are rare.
-    assert!(differ * 1000 < pixels, "{differ} of {pixels} pixels differ");
-}
-
-#[test]
-fn rasterised_ties_go_to_the_lower_slot_as_cast_ones_do() {
-    // Coplanar rectangles meet along shared edges at equal depth: ties decided by slot in both.
-    let mesh = scrambled_strip();
-    let scene = Scene::new(&mesh).unwrap();
-    let view = View::new(DVec3::new(0.0, 0.0, 0.0), DVec3::Z, DVec3::Y, 90.0, 40, 40).unwrap();
-    let mut raster = Rasterizer::new();
-    let ids = raster.ids_within(&scene, &view, f64::INFINITY).clone();
-    assert!(raster.triangles_drawn() >= 16, "{}", raster.triangles_drawn());
-    let cast = cast(&scene, &view);
-    assert!(rounding_disagreements(&mesh, &cast, &ids) * 50 < view.pixel_count());
+    assert!(kept > 10_000 && cut > 1_000, "{kept} kept, {cut} cut short");
 }
 
 #[test]
