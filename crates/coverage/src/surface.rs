@@ -39,13 +39,25 @@ impl<'m> Surface<'m> {
         params: &CoverageParams,
     ) -> Result<Self, CoverageError> {
         params.validate()?;
-        let samples = Samples::new(mesh, params.sample_area_mm2)?;
-        let grid = PointGrid::new(samples.positions(), SAMPLE_CELL_MM);
-        let areas: Vec<f64> = (0..mesh.triangle_count()).map(|t| triangle_area(mesh, t)).collect();
+        // Sampling and its grid are serial; the triangles' areas and arc positions are made beside them.
+        let (sampled, (areas, arcs, triangle_arc_mm)) = rayon::join(
+            || {
+                let samples = Samples::new(mesh, params.sample_area_mm2)?;
+                let grid = PointGrid::new(samples.positions(), SAMPLE_CELL_MM);
+                Ok::<_, CoverageError>((samples, grid))
+            },
+            || {
+                let areas: Vec<f64> = (0..mesh.triangle_count()).map(|t| triangle_area(mesh, t)).collect();
+                let arcs = ArcLocator::new(centerline);
+                let triangle_arc_mm = (0..mesh.triangle_count())
+                    .into_par_iter()
+                    .map(|t| arcs.arc_mm(centroid(mesh, t)))
+                    .collect();
+                (areas, arcs, triangle_arc_mm)
+            },
+        );
+        let (samples, grid) = sampled?;
         let total_area_mm2 = areas.iter().sum();
-        let arcs = ArcLocator::new(centerline);
-        let triangle_arc_mm =
-            (0..mesh.triangle_count()).into_par_iter().map(|t| arcs.arc_mm(centroid(mesh, t))).collect();
         Ok(Self { mesh, params: *params, samples, grid, areas, total_area_mm2, arcs, triangle_arc_mm })
     }
 

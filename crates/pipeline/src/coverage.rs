@@ -111,19 +111,14 @@ pub(crate) fn measure(
     let [ante_views, retro_views] = through_views;
     let (ante_views, retro_views) = (ante_views?, retro_views?);
     let through = |views: &[View]| measure_coverage(&surface, &[Pass::whole(whole, views)], Method::IdBuffer);
-    // The 90° repeat's split, cameras and scenes are largely serial work: done beside the measurements,
-    // they fill the cores those leave idle.
-    let (turned, (antegrade, retrograde)) =
-        rayon::join(|| turned_split(inputs), || (through(&ante_views), through(&retro_views)));
-    let (antegrade, retrograde) = (antegrade?, retrograde?);
-    let (halves_90, fly_over_90) = turned?;
-    let scene_of = |half: usize| Scene::new(halves_90.halves()[half].mesh());
-    let (scenes_90, flyover) = rayon::join(
-        || Ok::<_, PipelineError>([scene_of(0)?, scene_of(1)?]),
-        || measure_fly_over(&surface, inputs.halves, &inputs.scenes.halves, inputs.fly_over, side),
+    let flyover = || measure_fly_over(&surface, inputs.halves, &inputs.scenes.halves, inputs.fly_over, side);
+    // All four navigations at once: each one's views run in parallel, but its last views, and the 90°
+    // repeat's largely serial split, cameras and scenes, would leave a core idle if they ran in turn.
+    let ((antegrade, retrograde), (flyover, flyover_90)) = rayon::join(
+        || rayon::join(|| through(&ante_views), || through(&retro_views)),
+        || rayon::join(flyover, || turned_fly_over(inputs, &surface, side)),
     );
-    let (flyover, scenes_90) = (flyover?, scenes_90?);
-    let flyover_90 = measure_fly_over(&surface, &halves_90, &scenes_90, &fly_over_90, side)?;
+    let (antegrade, retrograde, flyover, flyover_90) = (antegrade?, retrograde?, flyover?, flyover_90?);
     let cross_check = Instant::now();
     let methods_agree_pp = methods_agreement(&surface, whole, &ante_views, params.agreement_stride)?;
     let cross_check_seconds = cross_check.elapsed().as_secs_f64();
@@ -161,12 +156,19 @@ pub(crate) fn measure(
     })
 }
 
-/// The split turned by 90° from the pipeline's, and the fly-over cameras over its halves.
-fn turned_split(inputs: &CoverageInputs<'_>) -> Result<(Halves, CameraPath), PipelineError> {
+/// The fly-over repeated with the split turned by 90° from the pipeline's: split, cameras over its
+/// halves, their scenes, and its coverage.
+fn turned_fly_over<'s>(
+    inputs: &CoverageInputs<'_>,
+    surface: &'s Surface<'s>,
+    side: u32,
+) -> Result<Coverage<'s>, PipelineError> {
     let turned = SplitParams { angle_deg: inputs.split.angle_deg + 90.0, ..*inputs.split };
     let halves = flyover_split::split(inputs.mesh, inputs.centerline, inputs.rings, &turned)?;
     let cameras = flyover_camera::fly_over(inputs.centerline, &halves, inputs.rings, inputs.fly_over_params)?;
-    Ok((halves, cameras))
+    let scene_of = |half: usize| Scene::new(halves.halves()[half].mesh());
+    let (first, second) = rayon::join(|| scene_of(0), || scene_of(1));
+    measure_fly_over(surface, &halves, &[first?, second?], &cameras, side)
 }
 
 /// A fly-over's coverage: each half's views cast against that half only.
