@@ -8,7 +8,8 @@ use crate::camera::Camera;
 use crate::idbuffer::{self, Scratch};
 use crate::pass::PassIndex;
 use crate::patches::{Patch, find_patches};
-use crate::{CoverageError, Pass, Surface, rays};
+use crate::rays::{self, WorkerSeen};
+use crate::{CoverageError, Pass, Surface};
 
 /// How "seen" is decided; both apply the same criterion (see the crate documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
@@ -73,14 +74,14 @@ pub fn measure_coverage<'s>(
         let scene = pass.scene();
         // Each worker marks what its views see in a bitset of its own; the bitsets are or-ed together,
         // which gives the same bits in any grouping. A worker takes consecutive views in order, so by either
-        // method each skips the samples the ones before it saw.
+        // method each skips the samples the ones before it saw, and the grid cells it has seen all of.
         let by_worker = match method {
             Method::IdBuffer => pass
                 .views()
                 .par_iter()
                 .fold(
-                    || (Scratch::new(), vec![0u64; words]),
-                    |(mut scratch, mut bits), view| {
+                    || (Scratch::new(), WorkerSeen::new(surface)),
+                    |(mut scratch, mut seen), view| {
                         let camera = Camera::new(view, footprint);
                         idbuffer::seen_by_view(
                             scene,
@@ -89,32 +90,26 @@ pub fn measure_coverage<'s>(
                             &camera,
                             tolerance,
                             &mut scratch,
-                            &mut bits,
+                            &mut seen,
                         );
-                        (scratch, bits)
+                        (scratch, seen)
                     },
                 )
-                .map(|(_, bits)| bits)
+                .map(|(_, seen)| seen.into_samples())
                 .reduce(|| vec![0u64; words], or_bits),
             Method::Rays => pass
                 .views()
                 .par_iter()
                 .fold(
-                    || vec![0u64; words],
-                    |mut bits, view| {
+                    || WorkerSeen::new(surface),
+                    |mut seen, view| {
                         let camera = Camera::new(view, footprint);
-                        rays::seen_by_view(
-                            scene,
-                            index,
-                            surface,
-                            &camera,
-                            tolerance,
-                            rays::BEYOND_SAMPLE,
-                            &mut bits,
-                        );
-                        bits
+                        let beyond = rays::BEYOND_SAMPLE;
+                        rays::seen_by_view(scene, index, surface, &camera, tolerance, beyond, &mut seen);
+                        seen
                     },
                 )
+                .map(WorkerSeen::into_samples)
                 .reduce(|| vec![0u64; words], or_bits),
         };
         seen = or_bits(seen, by_worker);
@@ -341,6 +336,44 @@ pub fn agreement_pp<'s>(a: &Coverage<'s>, b: &Coverage<'s>) -> Result<f64, Cover
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::CoverageParams;
+    use crate::testing::with_small_passes;
+
+    /// What a worker carries from view to view (the samples it saw, the grid cells it has seen all of)
+    /// changes nothing: by either method, on every 6th view of the small phantom's
+    /// passes, the coverage equals the union of each view measured on its own.
+    #[test]
+    fn a_worker_s_history_decides_nothing() {
+        let params = CoverageParams::default();
+        with_small_passes(6, &params, |surface, passes| {
+            let words = surface.sample_count().div_ceil(64);
+            for method in [Method::IdBuffer, Method::Rays] {
+                let measured = measure_coverage(surface, passes, method).unwrap();
+                let mut alone = vec![0u64; words];
+                for (i, pass) in passes.iter().enumerate() {
+                    let index = PassIndex::new(surface, pass, i).unwrap();
+                    for view in pass.views() {
+                        let camera = Camera::new(view, params.max_footprint_mm2);
+                        let mut seen = WorkerSeen::new(surface);
+                        let (scene, tolerance) = (pass.scene(), params.occlusion_tolerance_mm);
+                        if method == Method::IdBuffer {
+                            let scratch = &mut idbuffer::Scratch::new();
+                            idbuffer::seen_by_view(
+                                scene, &index, surface, &camera, tolerance, scratch, &mut seen,
+                            );
+                        } else {
+                            let beyond = rays::BEYOND_SAMPLE;
+                            rays::seen_by_view(scene, &index, surface, &camera, tolerance, beyond, &mut seen);
+                        }
+                        let bits = seen.into_samples();
+                        alone = or_bits(alone, bits);
+                    }
+                }
+                assert_eq!(measured.seen_bits(), &alone[..], "{method:?}");
+                assert!(measured.seen_sample_count() > 50_000, "{}", measured.seen_sample_count());
+            }
+        });
+    }
 
     #[test]
     fn a_bin_is_rebuilt_from_its_figures_and_bad_figures_are_refused() {

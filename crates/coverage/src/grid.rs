@@ -66,7 +66,13 @@ impl PointGrid {
         [0, 1, 2].map(|a| (rel[a].floor().max(0.0) as usize).min(self.dims[a] - 1))
     }
 
-    fn flat(&self, [i, j, k]: [usize; 3]) -> usize {
+    /// Number of cells.
+    pub(crate) fn cell_count(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    /// Index of a cell, `0 .. cell_count()`.
+    pub(crate) fn flat(&self, [i, j, k]: [usize; 3]) -> usize {
         (k * self.dims[1] + j) * self.dims[0] + i
     }
 

@@ -5,9 +5,10 @@
 use flyover_render::{IdBuffer, NO_HIT, Scene, View, cast_pixel, cast_wanted};
 use glam::DVec3;
 
+use crate::Surface;
 use crate::camera::{Camera, Pixel};
 use crate::pass::PassIndex;
-use crate::{Surface, rays};
+use crate::rays::{self, WorkerSeen};
 
 /// Per-worker scratch, reused from view to view: a view's candidate samples, how far along its ray each
 /// pixel must be cast, and its ID buffer at those pixels.
@@ -42,11 +43,11 @@ pub(crate) fn seen_by_view(
     camera: &Camera,
     tolerance_mm: f64,
     scratch: &mut Scratch,
-    seen: &mut [u64],
+    seen: &mut WorkerSeen,
 ) {
     let view = camera.view();
     gather(index, surface, camera, tolerance_mm, seen, scratch);
-    let Scratch { candidates, limits, ids } = scratch;
+    let Scratch { candidates, limits, ids, .. } = scratch;
     cast_wanted(scene, view, limits, ids);
     let samples = surface.samples();
     for &(s, t, px) in candidates.iter() {
@@ -56,7 +57,7 @@ pub(crate) fn seen_by_view(
             hit => Some((hit, ids.depth_mm()[i])),
         };
         if shows(shown, camera, px, t, samples.position(s), index.normal(t), tolerance_mm) {
-            seen[s as usize / 64] |= 1 << (s % 64);
+            seen.mark(s);
         }
     }
 }
@@ -68,7 +69,7 @@ fn gather(
     surface: &Surface<'_>,
     camera: &Camera,
     tolerance_mm: f64,
-    seen: &[u64],
+    seen: &mut WorkerSeen,
     scratch: &mut Scratch,
 ) {
     let view = camera.view();
@@ -161,7 +162,6 @@ mod tests {
 
     fn check_casting(surface: &Surface<'_>, passes: &[Pass<'_>], params: &CoverageParams) {
         let (footprint, tolerance) = (params.max_footprint_mm2, params.occlusion_tolerance_mm);
-        let words = surface.sample_count().div_ceil(64);
         let (mut seen_total, mut cut_short, mut cast_pixels, mut pixels) = (0, 0, 0, 0);
         for (i, pass) in passes.iter().enumerate() {
             let index = PassIndex::new(surface, pass, i).unwrap();
@@ -169,19 +169,23 @@ mod tests {
             let mut scratch = Scratch::new();
             for view in pass.views() {
                 let camera = Camera::new(view, footprint);
-                let mut limited = vec![0u64; words];
+                let mut limited = WorkerSeen::new(surface);
                 seen_by_view(scene, &index, surface, &camera, tolerance, &mut scratch, &mut limited);
+                let limited = limited.into_samples();
                 // The same candidates decided on the full buffer.
                 let full = cast(scene, view);
-                let mut by_full = vec![0u64; words];
-                rays::for_each_resolved(&index, surface, &camera, &vec![0u64; words], |s, t, px| {
+                let (mut scan, mut by_full) = (WorkerSeen::new(surface), Vec::new());
+                rays::for_each_resolved(&index, surface, &camera, &mut scan, |s, t, px| {
                     let shown = full.hit(px.0, px.1).map(|h| (h.triangle, h.depth_mm));
-                    if shows(shown, &camera, px, t, surface.samples().position(s), index.normal(t), tolerance)
-                    {
-                        by_full[s as usize / 64] |= 1 << (s % 64);
+                    let p = surface.samples().position(s);
+                    if shows(shown, &camera, px, t, p, index.normal(t), tolerance) {
+                        by_full.push(s);
                     }
                 });
-                assert_eq!(limited, by_full, "pass {i}, view {view:?}");
+                for s in by_full {
+                    scan.mark(s);
+                }
+                assert_eq!(limited, scan.into_samples(), "pass {i}, view {view:?}");
                 seen_total += limited.iter().map(|w| w.count_ones()).sum::<u32>();
                 // What the limits left out: asked pixels whose hit lies beyond their limit.
                 let asked = scratch.limits.iter().enumerate().filter(|&(_, &l)| l > 0.0);

@@ -25,50 +25,93 @@ pub(crate) fn seen_by_view(
     camera: &Camera,
     tolerance_mm: f64,
     beyond: f64,
-    seen: &mut [u64],
+    seen: &mut WorkerSeen,
 ) {
     let samples = surface.samples();
     let mut sees = Vec::new();
     for_each_resolved(index, surface, camera, seen, |s, t, _| sees.push((s, t)));
     for (s, t) in sees {
         if unoccluded(scene, camera.position(), samples.position(s), index.normal(t), tolerance_mm, beyond) {
-            seen[s as usize / 64] |= 1 << (s % 64);
+            seen.mark(s);
         }
+    }
+}
+
+/// What one worker has seen of a pass so far: one bit per surface sample (sample `s` in bit `s % 64` of
+/// word `s / 64`), and one per cell of the sample grid in which it has seen every sample of the pass.
+/// Seen samples stay seen, so a done cell stays done, and its scan can be skipped.
+pub(crate) struct WorkerSeen {
+    samples: Vec<u64>,
+    done_cells: Vec<u64>,
+}
+
+impl WorkerSeen {
+    /// Nothing seen yet.
+    pub(crate) fn new(surface: &Surface<'_>) -> Self {
+        Self {
+            samples: vec![0; surface.sample_count().div_ceil(64)],
+            done_cells: vec![0; surface.grid().cell_count().div_ceil(64)],
+        }
+    }
+
+    /// Whether sample `s` was seen.
+    fn has(&self, s: u32) -> bool {
+        self.samples[s as usize / 64] >> (s % 64) & 1 == 1
+    }
+
+    /// Records sample `s` as seen.
+    pub(crate) fn mark(&mut self, s: u32) {
+        self.samples[s as usize / 64] |= 1 << (s % 64);
+    }
+
+    /// The seen samples' bits.
+    pub(crate) fn into_samples(self) -> Vec<u64> {
+        self.samples
     }
 }
 
 /// Calls `candidate(s, t, pixel)` for every sample `s` of the pass not yet set in `seen` that `camera`
 /// resolves ([`Camera::resolve`], with the unit normal of pass triangle `t` holding it; `pixel` the one
 /// it projects into), found through the sample grid: every cell that may hold a resolved point is
-/// scanned. Both methods find their candidates so; they differ only in how they decide occlusion.
+/// scanned, except those `seen` has done, and a cell found with nothing of the pass left unseen is done.
+/// Both methods find their candidates so; they differ only in how they decide occlusion.
 pub(crate) fn for_each_resolved(
     index: &PassIndex,
     surface: &Surface<'_>,
     camera: &Camera,
-    seen: &[u64],
+    seen: &mut WorkerSeen,
     mut candidate: impl FnMut(u32, u32, Pixel),
 ) {
     let grid = surface.grid();
     let reach = camera.reach();
     let (lo, hi) = reach.bounds();
     for cell in PointGrid::cells(grid.cells_overlapping(lo, hi)) {
+        let c = grid.flat(cell);
+        if seen.done_cells[c / 64] >> (c % 64) & 1 == 1 {
+            continue;
+        }
         let (cell_lo, cell_hi) = grid.cell_box(cell);
         if !reach.may_hold(cell_lo, cell_hi) {
             continue;
         }
+        let mut unseen = false;
         let (ids, positions) = grid.points_with_positions(cell);
         for (&s, &p) in ids.iter().zip(positions) {
             // Cheapest first: the seen bits are the smallest array, the owners come next.
-            if seen[s as usize / 64] >> (s % 64) & 1 == 1 {
+            if seen.has(s) {
                 continue;
             }
             let t = index.owner(s);
             if t == NOT_IN_PASS {
                 continue;
             }
+            unseen = true;
             if let Some(px) = camera.resolve(p, || index.normal(t)) {
                 candidate(s, t, px);
             }
+        }
+        if !unseen {
+            seen.done_cells[c / 64] |= 1 << (c % 64);
         }
     }
 }
@@ -117,10 +160,10 @@ mod tests {
                 for view in pass.views() {
                     let camera = Camera::new(view, params.max_footprint_mm2);
                     let by_rays = |beyond| {
-                        let mut bits = vec![0u64; surface.sample_count().div_ceil(64)];
+                        let mut seen = WorkerSeen::new(surface);
                         let tolerance = params.occlusion_tolerance_mm;
-                        seen_by_view(pass.scene(), &index, surface, &camera, tolerance, beyond, &mut bits);
-                        bits
+                        seen_by_view(pass.scene(), &index, surface, &camera, tolerance, beyond, &mut seen);
+                        seen.into_samples()
                     };
                     let limited = by_rays(BEYOND_SAMPLE);
                     assert_eq!(limited, by_rays(f64::INFINITY), "pass {i}, view {view:?}");
