@@ -214,12 +214,7 @@ fn cast_wanted_with(
                     .filter(|&(x, y)| limit(x, y) > 0.0)
             };
             let count = asked().count() as u32;
-            static PF: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
-            if count
-                >= *PF.get_or_init(|| {
-                    std::env::var("PF").ok().and_then(|s| s.parse().ok()).unwrap_or(PACKET_FROM)
-                })
-            {
+            if count >= PACKET_FROM {
                 // The packet spans only the asked pixels' box within the tile: its frustum is the tighter.
                 let (lo, hi) = asked().fold(((x0 + tw, y0 + th), (x0, y0)), |(lo, hi), (x, y)| {
                     ((lo.0.min(x), lo.1.min(y)), (hi.0.max(x), hi.1.max(y)))
