@@ -26,7 +26,7 @@ impl Scratch {
     }
 }
 
-/// Sets in `seen` (one bit per surface sample) the samples `camera`'s view sees by its ID buffer: those
+/// Marks in `seen` (the worker's seen samples) the samples `camera`'s view sees by its ID buffer: those
 /// that pass [`Camera::resolve`] and whose pixel [`shows`] them.
 ///
 /// The buffer is cast only at the pixels such samples project into, and only as far along each ray as
@@ -47,7 +47,7 @@ pub(crate) fn seen_by_view(
 ) {
     let view = camera.view();
     gather(index, surface, camera, tolerance_mm, seen, scratch);
-    let Scratch { candidates, limits, ids, .. } = scratch;
+    let Scratch { candidates, limits, ids } = scratch;
     cast_wanted(scene, view, limits, ids);
     let samples = surface.samples();
     for &(s, t, px) in candidates.iter() {

@@ -12,7 +12,7 @@ use crate::pass::{NOT_IN_PASS, PassIndex};
 /// How far past a sample, relative to its distance, its occlusion ray looks.
 pub(crate) const BEYOND_SAMPLE: f64 = 1e-4;
 
-/// Sets in `seen` (one bit per surface sample) the samples the camera sees, found through the sample
+/// Marks in `seen` (the worker's seen samples) the samples the camera sees, found through the sample
 /// grid: every cell that may hold a resolved point is scanned, and each of the pass's samples in it is
 /// kept when it passes [`Camera::resolve`] and nothing on its line of sight stands more than
 /// `tolerance_mm` in front of its triangle's plane. The occlusion rays look `beyond` (relative to the
