@@ -8,7 +8,8 @@ use crate::camera::Camera;
 use crate::idbuffer::{self, Scratch};
 use crate::pass::PassIndex;
 use crate::patches::{Patch, find_patches};
-use crate::rays::{self, WorkerSeen};
+use crate::rays;
+use crate::scan::WorkerSeen;
 use crate::{CoverageError, Pass, Surface};
 
 /// How "seen" is decided; both apply the same criterion (see the crate documentation).

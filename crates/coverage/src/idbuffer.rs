@@ -8,7 +8,7 @@ use glam::DVec3;
 use crate::Surface;
 use crate::camera::{Camera, Pixel};
 use crate::pass::PassIndex;
-use crate::rays::{self, WorkerSeen};
+use crate::scan::{self, WorkerSeen};
 
 /// Per-worker scratch, reused from view to view: a view's candidate samples, how far along its ray each
 /// pixel must be cast, and its ID buffer at those pixels.
@@ -78,7 +78,7 @@ fn gather(
     candidates.clear();
     limits.clear();
     limits.resize(view.pixel_count(), 0.0);
-    rays::for_each_resolved(index, surface, camera, seen, |s, t, px| {
+    scan::for_each_resolved(index, surface, camera, seen, |s, t, px| {
         candidates.push((s, t, px));
         let reach = decisive_mm(camera, px, samples.position(s), index.normal(t), tolerance_mm) as f32;
         let limit = &mut limits[pixel_index(view, px)];
@@ -96,15 +96,17 @@ fn pixel_index(view: &View, (x, y): Pixel) -> usize {
 /// the ray meets its plane, plus the tolerance, is too far from `p` to show it, and cannot be on `p`'s
 /// own triangle, which the ray meets on that plane. A relative 1e-4 and 1 µm cover rounding.
 fn decisive_mm(camera: &Camera, px: Pixel, p: DVec3, normal: DVec3, tolerance_mm: f64) -> f64 {
+    let (_, crossing) = plane_crossing(camera, px, p, normal);
+    let off_plane = crossing.map_or(0.0, |on_plane| on_plane.distance(p));
+    (camera.position().distance(p) + 2.0 * off_plane + tolerance_mm) * (1.0 + 1e-4) + 1e-3
+}
+
+/// The unit ray of pixel `px`, and where it meets the plane of the point `p` (unit normal `normal`) when
+/// it meets it from the front; `None` when it runs along the plane or meets it from behind.
+fn plane_crossing(camera: &Camera, px: Pixel, p: DVec3, normal: DVec3) -> (DVec3, Option<DVec3>) {
     let (origin, ray) = (camera.position(), camera.pixel_ray(px));
     let towards = normal.dot(ray);
-    let off_plane = if towards < 0.0 {
-        let on_plane = origin + ray * (normal.dot(p - origin) / towards);
-        on_plane.distance(p)
-    } else {
-        0.0
-    };
-    (origin.distance(p) + 2.0 * off_plane + tolerance_mm) * (1.0 + 1e-4) + 1e-3
+    (ray, (towards < 0.0).then(|| origin + ray * (normal.dot(p - origin) / towards)))
 }
 
 /// Whether a pixel `px` showing `shown` (the triangle and depth its ray hits first, `None` for nothing)
@@ -129,15 +131,11 @@ fn shows(
     if triangle == t {
         return true;
     }
-    let ray = camera.pixel_ray(px);
-    let towards = normal.dot(ray);
     // A ray meeting the plane from behind (at grazing incidence) cannot vouch for the point.
-    if towards >= 0.0 {
+    let (ray, Some(on_plane)) = plane_crossing(camera, px, p, normal) else {
         return false;
-    }
-    let origin = camera.position();
-    let on_plane = origin + ray * (normal.dot(p - origin) / towards);
-    let hit = origin + ray * f64::from(depth);
+    };
+    let hit = camera.position() + ray * f64::from(depth);
     normal.dot(hit - p) <= tolerance_mm && hit.distance(p) <= 2.0 * on_plane.distance(p) + tolerance_mm
 }
 
@@ -175,7 +173,7 @@ mod tests {
                 // The same candidates decided on the full buffer.
                 let full = cast(scene, view);
                 let (mut scan, mut by_full) = (WorkerSeen::new(surface), Vec::new());
-                rays::for_each_resolved(&index, surface, &camera, &mut scan, |s, t, px| {
+                scan::for_each_resolved(&index, surface, &camera, &mut scan, |s, t, px| {
                     let shown = full.hit(px.0, px.1).map(|h| (h.triangle, h.depth_mm));
                     let p = surface.samples().position(s);
                     if shows(shown, &camera, px, t, p, index.normal(t), tolerance) {

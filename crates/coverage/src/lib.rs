@@ -121,6 +121,7 @@ mod polyps;
 mod rays;
 mod report;
 mod samples;
+mod scan;
 mod surface;
 #[cfg(test)]
 mod testing;
