@@ -17,23 +17,25 @@ pub(crate) const TILE: u32 = 8;
 const BLOCK: u32 = TILE / 2;
 /// Rays in a block.
 const BLOCK_LANES: usize = (BLOCK * BLOCK) as usize;
-/// Rays in a full packet, block after block.
-const LANES: usize = 4 * BLOCK_LANES;
 
 /// Inward unit normals of the four side planes of a frustum through the origin.
 type Frustum = [[f32; 3]; 4];
 
-/// The rays of one tile, structure-of-arrays so the per-ray loops run in SIMD lanes, with their closest
-/// hits so far. Lane `16 b + 4 j + i` is pixel `(i, j)` of block `b` (blocks row-major in the tile).
+/// Per lane of each block.
+type Lanes<T> = [[T; BLOCK_LANES]; 4];
+
+/// The rays of one tile, structure-of-arrays in fixed-size blocks so that the per-ray loops compile to
+/// SIMD across rays, with their closest hits so far. Lane `4 j + i` of block `b` is pixel `(i, j)` of
+/// that block (blocks row-major in the tile).
 pub(crate) struct Packet {
     origin: [f32; 3],
-    dx: [f32; LANES],
-    dy: [f32; LANES],
-    dz: [f32; LANES],
-    tmax: [f32; LANES],
-    slot: [u32; LANES],
+    dx: Lanes<f32>,
+    dy: Lanes<f32>,
+    dz: Lanes<f32>,
+    tmax: Lanes<f32>,
+    slot: Lanes<u32>,
     /// The pixel of each lane, `None` for lanes of a partial tile that repeat another ray.
-    pixels: [Option<(u32, u32)>; LANES],
+    pixels: Lanes<Option<(u32, u32)>>,
     /// The frustum of the tile, for nodes.
     tile: Frustum,
     /// The frustum of each block, `None` for a block outside a partial tile.
@@ -44,9 +46,9 @@ impl Packet {
     /// The rays of the tile `[x0, x0 + width) × [y0, y0 + height)` (each side 1..=TILE). Lanes of pixels
     /// outside a partial tile repeat a ray of their block (or of the tile), so every lane is a valid ray.
     pub(crate) fn new(rays: &RayGrid, x0: u32, y0: u32, width: u32, height: u32) -> Self {
-        let mut pixels = [None; LANES];
+        let mut pixels = [[None; BLOCK_LANES]; 4];
         let mut blocks = [None; 4];
-        let (mut a, mut b) = ([0.0; LANES], [0.0; LANES]);
+        let (mut a, mut b) = ([[0.0; BLOCK_LANES]; 4], [[0.0; BLOCK_LANES]; 4]);
         for (block, frustum_of_block) in blocks.iter_mut().enumerate() {
             let (bx, by) = (x0 + BLOCK * (block as u32 % 2), y0 + BLOCK * (block as u32 / 2));
             let (bw, bh) =
@@ -57,9 +59,8 @@ impl Packet {
                 let (i, j) = (lane as u32 % BLOCK, lane as u32 / BLOCK);
                 let inside = i < bw && j < bh;
                 let (x, y) = if inside { (bx + i, by + j) } else { (fx, fy) };
-                let l = block * BLOCK_LANES + lane;
-                (a[l], b[l]) = (rays.column(x), rays.row(y));
-                pixels[l] = inside.then_some((x, y));
+                (a[block][lane], b[block][lane]) = (rays.column(x), rays.row(y));
+                pixels[block][lane] = inside.then_some((x, y));
             }
             if bw > 0 && bh > 0 {
                 *frustum_of_block = Some(frustum(rays, bx, by, bw, bh));
@@ -67,18 +68,18 @@ impl Packet {
         }
         let mut p = Self {
             origin: rays.origin().as_vec3().to_array(),
-            dx: [0.0; LANES],
-            dy: [0.0; LANES],
-            dz: [0.0; LANES],
-            tmax: [f32::INFINITY; LANES],
-            slot: [NO_SLOT; LANES],
+            dx: [[0.0; BLOCK_LANES]; 4],
+            dy: [[0.0; BLOCK_LANES]; 4],
+            dz: [[0.0; BLOCK_LANES]; 4],
+            tmax: [[f32::INFINITY; BLOCK_LANES]; 4],
+            slot: [[NO_SLOT; BLOCK_LANES]; 4],
             pixels,
             tile: frustum(rays, x0, y0, width, height),
             blocks,
         };
-        for lane in 0..LANES {
-            let [x, y, z] = rays.direction_at(a[lane], b[lane]);
-            (p.dx[lane], p.dy[lane], p.dz[lane]) = (x as f32, y as f32, z as f32);
+        for (block, lane) in all_lanes() {
+            let [x, y, z] = rays.direction_at(a[block][lane], b[block][lane]);
+            (p.dx[block][lane], p.dy[block][lane], p.dz[block][lane]) = (x as f32, y as f32, z as f32);
         }
         p
     }
@@ -88,9 +89,9 @@ impl Packet {
     /// long, so rounding never loses a hit on the plane. Pixel rays all point forwards (`d · look > 0`).
     pub(crate) fn stop_at_plane(&mut self, look: DVec3, far_mm: f64) {
         let look = look.as_vec3().to_array();
-        for lane in 0..LANES {
-            let along = self.dx[lane] * look[0] + self.dy[lane] * look[1] + self.dz[lane] * look[2];
-            self.tmax[lane] = far_mm as f32 / along * (1.0 + CULL_SLACK);
+        for (b, l) in all_lanes() {
+            let along = self.dx[b][l] * look[0] + self.dy[b][l] * look[1] + self.dz[b][l] * look[2];
+            self.tmax[b][l] = far_mm as f32 / along * (1.0 + CULL_SLACK);
         }
     }
 
@@ -98,11 +99,11 @@ impl Packet {
     /// to there, and none at all for a limit of 0 (a pixel not asked about). A block whose rays are all
     /// limited to 0 is skipped.
     pub(crate) fn limit_rays(&mut self, limit: impl Fn(u32, u32) -> f32) {
-        for lane in 0..LANES {
-            self.tmax[lane] = self.pixels[lane].map_or(0.0, |(x, y)| limit(x, y));
+        for (b, l) in all_lanes() {
+            self.tmax[b][l] = self.pixels[b][l].map_or(0.0, |(x, y)| limit(x, y));
         }
-        for (block, frustum) in self.blocks.iter_mut().enumerate() {
-            if self.tmax[block * BLOCK_LANES..(block + 1) * BLOCK_LANES].iter().all(|&t| t <= 0.0) {
+        for (frustum, tmax) in self.blocks.iter_mut().zip(&self.tmax) {
+            if tmax.iter().all(|&t| t <= 0.0) {
                 *frustum = None;
             }
         }
@@ -111,7 +112,14 @@ impl Packet {
     /// Squared distance beyond which nothing can improve any ray: the farthest hit so far, widened by
     /// the slack; infinite while some ray has no hit.
     pub(crate) fn far2(&self) -> f32 {
-        let far = self.tmax.iter().fold(0.0f32, |m, &t| m.max(t)) * (1.0 + CULL_SLACK);
+        // Lane-wise over the blocks first, so that it compiles to SIMD (no lane is NaN).
+        let mut lanes = [0.0f32; BLOCK_LANES];
+        for block in &self.tmax {
+            for (m, &t) in lanes.iter_mut().zip(block) {
+                *m = if t > *m { t } else { *m };
+            }
+        }
+        let far = lanes.iter().fold(0.0f32, |m, &t| if t > m { t } else { m }) * (1.0 + CULL_SLACK);
         far * far
     }
 
@@ -158,12 +166,14 @@ impl Packet {
             if triangle.outside(self.origin, frustum) {
                 continue;
             }
-            let lanes = block * BLOCK_LANES..(block + 1) * BLOCK_LANES;
-            for lane in lanes {
-                let t = seen.distance([self.dx[lane], self.dy[lane], self.dz[lane]]);
-                let better = closer(t, slot, self.tmax[lane], self.slot[lane]);
-                self.tmax[lane] = if better { t } else { self.tmax[lane] };
-                self.slot[lane] = if better { slot } else { self.slot[lane] };
+            let (dx, dy, dz) = (&self.dx[block], &self.dy[block], &self.dz[block]);
+            let (tmax, slots) = (&mut self.tmax[block], &mut self.slot[block]);
+            // Branch-free over a fixed number of lanes: one SIMD pass per few rays.
+            for lane in 0..BLOCK_LANES {
+                let t = seen.distance([dx[lane], dy[lane], dz[lane]]);
+                let better = closer(t, slot, tmax[lane], slots[lane]);
+                tmax[lane] = if better { t } else { tmax[lane] };
+                slots[lane] = if better { slot } else { slots[lane] };
                 improved |= better;
             }
         }
@@ -173,11 +183,16 @@ impl Packet {
     /// The tile's pixels with what their rays hit: `(x, y, slot, t, direction)`, `slot` [`NO_SLOT`] for a
     /// miss.
     pub(crate) fn results(&self) -> impl Iterator<Item = (u32, u32, u32, f32, [f32; 3])> + '_ {
-        (0..LANES).filter_map(move |lane| {
-            let (x, y) = self.pixels[lane]?;
-            Some((x, y, self.slot[lane], self.tmax[lane], [self.dx[lane], self.dy[lane], self.dz[lane]]))
+        all_lanes().filter_map(move |(b, l)| {
+            let (x, y) = self.pixels[b][l]?;
+            Some((x, y, self.slot[b][l], self.tmax[b][l], [self.dx[b][l], self.dy[b][l], self.dz[b][l]]))
         })
     }
+}
+
+/// Every `(block, lane)` of a packet.
+fn all_lanes() -> impl Iterator<Item = (usize, usize)> {
+    (0..4).flat_map(|block| (0..BLOCK_LANES).map(move |lane| (block, lane)))
 }
 
 /// Inward unit normals of the planes through the camera centre and each pair of adjacent corner rays of
