@@ -5,6 +5,12 @@
 use flyover_render::View;
 use glam::DVec3;
 
+use crate::pass::NormalCone;
+
+/// Widening of [`Camera::may_resolve`]'s bound on the facing term, relative to the distances it comes
+/// from: far above the rounding of that bound and of the test in [`Camera::resolve`].
+const FACING_SLACK: f64 = 1e-9;
+
 /// A pixel of a view's image, `x` to the right, `y` downwards.
 pub(crate) type Pixel = (u32, u32);
 
@@ -84,6 +90,35 @@ impl Camera {
             return None;
         }
         Some((x as u32, y as u32))
+    }
+
+    /// Whether some point of the ball `(m, ρ)` with a unit normal in `cone` may pass [`Camera::resolve`];
+    /// `lo` the ball's box's corner with the least coordinates. False only when none can face the camera
+    /// with one pixel covering at most the allowed area.
+    ///
+    /// For `p` in the ball and `n` in the cone, the facing term `n · (c − p)` is at most
+    /// `n · (c − m) + ρ`, and `n · (c − m)` at most `|c − m| cos(φ − β)` for `φ` the angle from the
+    /// cone's axis to `c − m`, once `φ > β` (`|c − m|` before). The footprint `s² z³` is at least that of
+    /// the box's nearest depth `z`, when that is in front of the camera.
+    pub(crate) fn may_resolve(&self, ball: (DVec3, f64), lo: DVec3, hi: DVec3, cone: NormalCone) -> bool {
+        let (m, rho) = ball;
+        let to_camera = self.position - m;
+        let distance = to_camera.length();
+        let cos_phi = cone.axis.dot(to_camera) / distance.max(f64::MIN_POSITIVE);
+        let towards = if cos_phi >= cone.cos_half {
+            1.0
+        } else {
+            let sin_phi = (1.0 - cos_phi * cos_phi).max(0.0).sqrt();
+            cos_phi * cone.cos_half + sin_phi * cone.sin_half
+        };
+        let facing = distance * towards + rho + FACING_SLACK * (distance + rho);
+        if facing <= 0.0 {
+            return false;
+        }
+        // The nearest depth of the box along `look`: its corner farthest against it.
+        let near = DVec3::select(self.look.cmpge(DVec3::ZERO), lo, hi);
+        let z = (near - self.position).dot(self.look);
+        z <= 0.0 || self.pixel * self.pixel * z * z * z <= self.max_footprint_mm2 * facing
     }
 
     /// Unit direction of the ray through the centre of pixel `(x, y)`, the convention of
@@ -190,6 +225,39 @@ mod tests {
         let tilted = DVec3::new(0.0, 60f64.to_radians().sin(), -60f64.to_radians().cos());
         assert!(camera.resolve(DVec3::new(0.0, 0.0, 35.3), || tilted).is_some());
         assert!(camera.resolve(DVec3::new(0.0, 0.0, 35.5), || tilted).is_none());
+    }
+
+    #[test]
+    fn a_cluster_ruled_out_holds_no_resolved_point() {
+        // Patches of 4 × 4 points, each point with its own normal, scattered around a camera: wherever
+        // one point resolves, the patch's ball, box and normal cone must not be ruled out.
+        let v = view(64, 48);
+        let camera = Camera::new(&v, 0.5);
+        let (mut ruled_out, mut resolving) = (0, 0);
+        for i in 0..4000 {
+            let t = f64::from(i);
+            let centre = v.position()
+                + DVec3::new((t * 0.37).sin(), (t * 0.71).cos(), (t * 0.13).sin() + 0.6) * (5.0 + t * 0.012);
+            let facing = DVec3::new((t * 1.3).sin(), (t * 0.9).cos(), (t * 2.1).sin()).normalize();
+            let spread = 0.05 + (t * 0.17).sin().abs() * 0.6;
+            let (mut points, mut normals) = (Vec::new(), Vec::new());
+            for k in 0..16 {
+                let (a, b) = (f64::from(k % 4) - 1.5, f64::from(k / 4) - 1.5);
+                points.push(centre + DVec3::new(a, b, 0.3 * a * b) * (0.5 + (t * 0.3).cos().abs()));
+                normals.push((facing + DVec3::new(a, b, -a) * spread).normalize());
+            }
+            let (lo, hi) = points
+                .iter()
+                .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+            let ball = ((lo + hi) * 0.5, (hi - lo).length() * 0.5);
+            let cone = NormalCone::around(normals.iter().copied()).unwrap();
+            let resolves = points.iter().zip(&normals).any(|(&p, &n)| camera.resolve(p, || n).is_some());
+            let may = camera.may_resolve(ball, lo, hi, cone);
+            assert!(may || !resolves, "patch {i} ruled out but it resolves");
+            ruled_out += usize::from(!may);
+            resolving += usize::from(resolves);
+        }
+        assert!(ruled_out > 1000 && resolving > 200, "{ruled_out} ruled out, {resolving} resolving");
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! `PointGrid`: a uniform grid of cells over a point set, for the box, ball and nearest-point queries of
-//! the ray method, the polyps and the arc positions.
+//! `PointGrid`: a uniform grid of cells over a point set, each cell's points in small spatially compact
+//! clusters, for the views' scans, the ball and nearest-point queries of the polyps and the arc positions.
 
 use glam::DVec3;
 
@@ -7,8 +7,16 @@ use glam::DVec3;
 const MIN_CELL_MM: f64 = 2.0;
 /// At most this many cells per point (on average), so a sparse set in a big box stays small.
 const CELLS_PER_POINT: f64 = 2.0;
+/// Points of a cluster, at most: few enough that a cluster of surface samples is a patch of a few mm,
+/// whose box and normals bound what a view can make of it, many enough that testing those bounds costs
+/// little beside its points.
+const CLUSTER_POINTS: usize = 32;
+/// Sub-cells per cell side that order a cell's points: 4 gives 2 mm ones in the 8 mm cells of samples.
+const SUB_CELLS: f64 = 4.0;
 
-/// Points bucketed into cubic cells; each cell's points are listed in increasing id order.
+/// Points bucketed into cubic cells. Within a cell the points are ordered by sub-cell along a Z-order
+/// curve (increasing ids within a sub-cell), and cut in that order into clusters of at most
+/// [`CLUSTER_POINTS`], each with its bounding box: clusters are compact, numbered cell after cell.
 #[derive(Clone, Debug)]
 pub(crate) struct PointGrid {
     origin: DVec3,
@@ -19,6 +27,24 @@ pub(crate) struct PointGrid {
     ids: Vec<u32>,
     /// The points themselves in the order of `ids`: a scan of a cell reads them in sequence.
     positions: Vec<DVec3>,
+    /// Clusters of cell `c` are `cluster_start[c] .. cluster_start[c + 1]`.
+    cluster_start: Vec<u32>,
+    /// Cluster `k`'s points are `ids[cluster_end[k - 1] .. cluster_end[k]]` (from 0 for the first).
+    cluster_end: Vec<u32>,
+    /// Cluster `k`'s bounding box, `(lo, hi)`, and the ball around it, `(centre, radius)`.
+    cluster_box: Vec<(DVec3, DVec3)>,
+    cluster_ball: Vec<(DVec3, f64)>,
+}
+
+/// A cluster of a [`PointGrid`]: its number, its points and their positions, and their bounding box.
+pub(crate) struct Cluster<'g> {
+    pub(crate) index: usize,
+    pub(crate) ids: &'g [u32],
+    pub(crate) positions: &'g [DVec3],
+    pub(crate) lo: DVec3,
+    pub(crate) hi: DVec3,
+    /// The ball around the box: its centre and half its diagonal.
+    pub(crate) ball: (DVec3, f64),
 }
 
 /// An inclusive range of cells along each axis.
@@ -39,8 +65,18 @@ impl PointGrid {
             cell *= 1.25;
         }
         let dims = cells_of(cell);
-        let mut grid =
-            Self { origin: lo, cell, dims, start: Vec::new(), ids: Vec::new(), positions: Vec::new() };
+        let mut grid = Self {
+            origin: lo,
+            cell,
+            dims,
+            start: Vec::new(),
+            ids: Vec::new(),
+            positions: Vec::new(),
+            cluster_start: Vec::new(),
+            cluster_end: Vec::new(),
+            cluster_box: Vec::new(),
+            cluster_ball: Vec::new(),
+        };
         let cell_of: Vec<usize> = points.iter().map(|&p| grid.flat(grid.cell_of(p))).collect();
         let mut start = vec![0u32; dims.iter().product::<usize>() + 1];
         for &c in &cell_of {
@@ -55,20 +91,49 @@ impl PointGrid {
             ids[next[c] as usize] = id as u32;
             next[c] += 1;
         }
+        for c in 0..start.len() - 1 {
+            let cell_ids = &mut ids[start[c] as usize..start[c + 1] as usize];
+            cell_ids.sort_by_cached_key(|&id| (grid.sub_cell_order(points[id as usize]), id));
+        }
         grid.positions = ids.iter().map(|&id| points[id as usize]).collect();
         (grid.start, grid.ids) = (start, ids);
+        grid.cut_clusters();
         grid
+    }
+
+    /// Position of the sub-cell holding `p` along the Z-order curve through its cell's sub-cells.
+    fn sub_cell_order(&self, p: DVec3) -> u32 {
+        let cell = self.cell_of(p);
+        let (lo, _) = self.cell_box(cell);
+        let sub = [0, 1, 2].map(|a| (((p[a] - lo[a]) / self.cell * SUB_CELLS).max(0.0) as u32).min(3));
+        // Interleave the two bits of each axis: x in bits 0 and 3, y in 1 and 4, z in 2 and 5.
+        (0..2).map(|bit| (0..3).map(|a| (sub[a] >> bit & 1) << (3 * bit + a)).sum::<u32>()).sum()
+    }
+
+    /// Cuts every cell's points, in order, into clusters of at most [`CLUSTER_POINTS`] and boxes them.
+    fn cut_clusters(&mut self) {
+        let mut cluster_start = Vec::with_capacity(self.start.len());
+        cluster_start.push(0);
+        for c in 0..self.start.len() - 1 {
+            let (first, end) = (self.start[c] as usize, self.start[c + 1] as usize);
+            for from in (first..end).step_by(CLUSTER_POINTS) {
+                let to = (from + CLUSTER_POINTS).min(end);
+                let bounds = self.positions[from..to]
+                    .iter()
+                    .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+                self.cluster_end.push(to as u32);
+                self.cluster_box.push(bounds);
+                self.cluster_ball.push(((bounds.0 + bounds.1) * 0.5, (bounds.1 - bounds.0).length() * 0.5));
+            }
+            cluster_start.push(self.cluster_end.len() as u32);
+        }
+        self.cluster_start = cluster_start;
     }
 
     /// The cell holding `p`, clamped into the grid.
     fn cell_of(&self, p: DVec3) -> [usize; 3] {
         let rel = (p - self.origin) / self.cell;
         [0, 1, 2].map(|a| (rel[a].floor().max(0.0) as usize).min(self.dims[a] - 1))
-    }
-
-    /// Number of cells.
-    pub(crate) fn cell_count(&self) -> usize {
-        self.dims.iter().product()
     }
 
     /// Index of a cell, `0 .. cell_count()`.
@@ -94,15 +159,29 @@ impl PointGrid {
         (k0..=k1).flat_map(move |k| (j0..=j1).flat_map(move |j| (i0..=i1).map(move |i| [i, j, k])))
     }
 
-    /// The points of one cell, increasing ids.
+    /// The points of one cell.
     pub(crate) fn points_in(&self, cell: [usize; 3]) -> &[u32] {
         &self.ids[self.range(cell)]
     }
 
-    /// The points of one cell, increasing ids, with their positions.
-    pub(crate) fn points_with_positions(&self, cell: [usize; 3]) -> (&[u32], &[DVec3]) {
-        let range = self.range(cell);
-        (&self.ids[range.clone()], &self.positions[range])
+    /// Number of clusters.
+    pub(crate) fn cluster_count(&self) -> usize {
+        self.cluster_end.len()
+    }
+
+    /// The clusters of one cell.
+    pub(crate) fn clusters_in(&self, cell: [usize; 3]) -> impl Iterator<Item = Cluster<'_>> + '_ {
+        let c = self.flat(cell);
+        (self.cluster_start[c] as usize..self.cluster_start[c + 1] as usize).map(|k| self.cluster(k))
+    }
+
+    /// Cluster `k`.
+    pub(crate) fn cluster(&self, k: usize) -> Cluster<'_> {
+        let first = if k == 0 { 0 } else { self.cluster_end[k - 1] as usize };
+        let range = first..self.cluster_end[k] as usize;
+        let (lo, hi) = self.cluster_box[k];
+        let (ids, positions) = (&self.ids[range.clone()], &self.positions[range]);
+        Cluster { index: k, ids, positions, lo, hi, ball: self.cluster_ball[k] }
     }
 
     /// Where the points of `cell` lie in `ids`.
@@ -197,6 +276,33 @@ mod tests {
             (0..points.len() as u32).filter(|&i| points[i as usize].distance(center) <= 12.0).collect();
         assert!(brute.len() > 3);
         assert_eq!(grid.within(&points, center, 12.0), brute);
+    }
+
+    #[test]
+    fn clusters_partition_each_cell_into_small_boxed_runs() {
+        let points = scattered();
+        let grid = PointGrid::new(&points, 3.0);
+        let mut seen = vec![0u32; points.len()];
+        let mut clusters = 0;
+        for cell in PointGrid::cells(grid.dims.map(|n| [0, n - 1])) {
+            let mut in_cell: Vec<u32> = grid.clusters_in(cell).flat_map(|c| c.ids.to_vec()).collect();
+            assert_eq!(in_cell, grid.points_in(cell), "a cell's clusters are its points, in order");
+            for cluster in grid.clusters_in(cell) {
+                assert_eq!(cluster.index, clusters);
+                clusters += 1;
+                assert!(!cluster.ids.is_empty() && cluster.ids.len() <= CLUSTER_POINTS);
+                for (&id, &p) in cluster.ids.iter().zip(cluster.positions) {
+                    assert_eq!(p, points[id as usize]);
+                    assert!(p.cmpge(cluster.lo).all() && p.cmple(cluster.hi).all());
+                    seen[id as usize] += 1;
+                }
+            }
+            in_cell.sort_unstable();
+            assert!(in_cell.windows(2).all(|w| w[0] < w[1]));
+        }
+        assert_eq!(clusters, grid.cluster_count());
+        assert!(seen.iter().all(|&n| n == 1), "every point in exactly one cluster");
+        assert!(grid.cluster_count() > points.len() / CLUSTER_POINTS);
     }
 
     #[test]

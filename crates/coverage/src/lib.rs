@@ -55,9 +55,11 @@
 //!   ([`flyover_render::cast_wanted`]; a ray that meets nothing so near is cast again in full): no other
 //!   pixel and no farther hit can change a decision, so every decision is the one the full buffer gives
 //!   (a test checks this view by view). A view down the colon has most of its pixels on surface the
-//!   views before it already saw, so this casts about a tenth of its pixels. Cost: the samples in the
-//!   region the view can resolve, plus one ray per pixel its candidates fall in (rays of a tile with many
-//!   go as one packet).
+//!   views before it already saw, so this casts about a tenth of its pixels. Cost: the samples of the
+//!   region the view can resolve that it might resolve (they are scanned by clusters, patches of up to 32
+//!   samples, and a cluster whose box and cone of normals rule out any resolved sample is passed over,
+//!   which cuts the samples a view of the clinical phantom's fly-through looks at by about 60 %), plus
+//!   one ray per pixel its candidates fall in (rays of a tile with many go as one packet).
 //! - [`Method::Rays`] (b) scans the samples in the region the view can resolve (its pyramid, cut at the
 //!   depth beyond which nothing is resolved) and casts one occlusion ray from the camera to each that
 //!   passes 1–3, which stops just past the sample (a surface beyond it is behind the sample's plane).

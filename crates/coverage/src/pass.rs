@@ -52,13 +52,27 @@ impl<'a> Pass<'a> {
     }
 }
 
-/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample, and
-/// its triangles' unit normals.
+/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample, its
+/// triangles' unit normals, and per cluster of the sample grid the cone of its samples' normals.
 pub(crate) struct PassIndex {
     /// Per whole-surface sample: the pass triangle holding it, or [`NOT_IN_PASS`].
     owner: Vec<u32>,
     normals: Vec<DVec3>,
+    /// Per cluster of the surface's sample grid, the normals of its samples in the pass (those of
+    /// degenerate triangles, zero, left out); `None` when it has none.
+    cones: Vec<Option<NormalCone>>,
 }
+
+/// Unit vectors within the half-angle `β` of the unit `axis`, kept as `cos β` and `sin β`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct NormalCone {
+    pub(crate) axis: DVec3,
+    pub(crate) cos_half: f64,
+    pub(crate) sin_half: f64,
+}
+
+/// Widening of a cone's `cos β`: far above the rounding of the dot products it comes from.
+const CONE_SLACK: f64 = 1e-9;
 
 impl PassIndex {
     /// Checks the pass against the surface and indexes it. `pass` is its position, for error messages.
@@ -103,9 +117,23 @@ impl PassIndex {
                 }
             }
         }
-        let normals =
+        let normals: Vec<DVec3> =
             (0..mesh.triangle_count()).map(|t| mesh.face_area_vector(t).normalize_or_zero()).collect();
-        Ok(Self { owner, normals })
+        let grid = surface.grid();
+        let cones = (0..grid.cluster_count())
+            .map(|k| {
+                let of_pass =
+                    grid.cluster(k).ids.iter().map(|&s| owner[s as usize]).filter(|&t| t != NOT_IN_PASS);
+                NormalCone::around(of_pass.map(|t| normals[t as usize]).filter(|n| *n != DVec3::ZERO))
+            })
+            .collect();
+        Ok(Self { owner, normals, cones })
+    }
+
+    /// The cone of the normals of cluster `k`'s samples in the pass (degenerate triangles' left out), or
+    /// `None` when no sample of the cluster is in the pass.
+    pub(crate) fn cone(&self, k: usize) -> Option<NormalCone> {
+        self.cones[k]
     }
 
     /// The pass triangle holding sample `s`, or [`NOT_IN_PASS`].
@@ -116,6 +144,18 @@ impl PassIndex {
     /// Unit normal (into the lumen) of pass triangle `t`; zero for a degenerate one.
     pub(crate) fn normal(&self, t: u32) -> DVec3 {
         self.normals[t as usize]
+    }
+}
+
+impl NormalCone {
+    /// A cone holding every one of the unit `normals`: around their mean direction (or any axis, with
+    /// the whole sphere, when they cancel); `None` for no normals.
+    pub(crate) fn around(normals: impl Iterator<Item = DVec3> + Clone) -> Option<Self> {
+        let sum: DVec3 = normals.clone().sum();
+        let axis = sum.try_normalize().unwrap_or(DVec3::Z);
+        let closest = normals.map(|n| n.dot(axis)).reduce(f64::min)?;
+        let cos_half = (closest - CONE_SLACK).max(-1.0);
+        Some(Self { axis, cos_half, sin_half: (1.0 - cos_half * cos_half).max(0.0).sqrt() })
     }
 }
 
