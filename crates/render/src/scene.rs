@@ -199,12 +199,7 @@ impl<'m> Scene<'m> {
             }
             let node = &self.bvh.nodes[next.first as usize];
             let (lo, hi, present) = child_boxes(node, o);
-            let entries = std::array::from_fn(|c| {
-                let limit = best_t * (1.0 + CULL_SLACK);
-                present[c]
-                    .then(|| slab([0, 1, 2].map(|a| lo[a][c]), [0, 1, 2].map(|a| hi[a][c]), inv, limit))?
-            });
-            push_children(stack, node, entries);
+            push_children(stack, node, slabs(&lo, &hi, present, inv, best_t * (1.0 + CULL_SLACK)));
         }
         (best_t, best_slot)
     }
@@ -290,21 +285,34 @@ fn push_children(stack: &mut Vec<Pending>, node: &CwBvhNode, nearness: [Option<f
     stack.extend_from_slice(&children[..found]);
 }
 
-/// Entry distance of the ray `t·d` (`inv = 1/d`, infinite where `d` is 0) into the box `[lo, hi]` given
-/// relative to the ray's origin, if it enters before `limit`. The exit distance is widened by a few ulps
-/// so that rounding never loses a grazed box.
-fn slab(lo: [f32; 3], hi: [f32; 3], inv: [f32; 3], limit: f32) -> Option<f32> {
-    let (mut near, mut far) = (0.0f32, f32::INFINITY);
+/// Per child box `[lo, hi]` (given relative to the ray's origin, as [`child_boxes`] gives them): the
+/// entry distance of the ray `t·d` (`inv = 1/d`, infinite where `d` is 0) if the child is present and
+/// the ray enters it before `limit`. The exit distance is widened by a few ulps so that rounding never
+/// loses a grazed box. All eight children at once, branch-free, so that it compiles to SIMD.
+#[inline(always)]
+fn slabs(
+    lo: &[[f32; WIDTH]; 3],
+    hi: &[[f32; WIDTH]; 3],
+    present: [bool; WIDTH],
+    inv: [f32; 3],
+    limit: f32,
+) -> [Option<f32>; WIDTH] {
+    let (mut near, mut far) = ([0.0f32; WIDTH], [f32::INFINITY; WIDTH]);
     for axis in 0..3 {
-        let (t0, t1) = (lo[axis] * inv[axis], hi[axis] * inv[axis]);
-        if t0.is_nan() || t1.is_nan() {
-            // 0 · ∞: the ray runs in the plane of one of the box's faces, which bounds nothing along it.
-            continue;
+        for c in 0..WIDTH {
+            let (t0, t1) = (lo[axis][c] * inv[axis], hi[axis][c] * inv[axis]);
+            // 0 · ∞ (NaN): the ray runs in the plane of one of the box's faces, which bounds nothing
+            // along it.
+            let bounds = !(t0.is_nan() | t1.is_nan());
+            let (enter, exit) = if t0 < t1 { (t0, t1) } else { (t1, t0) };
+            near[c] = if bounds & (enter > near[c]) { enter } else { near[c] };
+            far[c] = if bounds & (exit < far[c]) { exit } else { far[c] };
         }
-        near = near.max(t0.min(t1));
-        far = far.min(t0.max(t1));
     }
-    (near <= far * (1.0 + 4.0 * f32::EPSILON) && near <= limit).then_some(near)
+    std::array::from_fn(|c| {
+        (present[c] & (near[c] <= far[c] * (1.0 + 4.0 * f32::EPSILON)) & (near[c] <= limit))
+            .then_some(near[c])
+    })
 }
 
 /// The box of each child of `node` relative to `origin`, as `(lo, hi)` arrays per axis, and which
@@ -343,6 +351,15 @@ pub(crate) fn child_boxes(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    /// [`slabs`] for one box, in child 3 of a node whose other children are absent.
+    fn slab(lo: [f32; 3], hi: [f32; 3], inv: [f32; 3], limit: f32) -> Option<f32> {
+        let spread = |corner: [f32; 3]| corner.map(|x| [x; WIDTH]);
+        let present = std::array::from_fn(|c| c == 3);
+        let entries = slabs(&spread(lo), &spread(hi), present, inv, limit);
+        assert!(entries.iter().enumerate().all(|(c, e)| c == 3 || e.is_none()));
+        entries[3]
+    }
 
     #[test]
     fn slab_enters_boxes_in_front_and_skips_others() {
