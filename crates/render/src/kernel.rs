@@ -31,6 +31,17 @@ pub(crate) struct KernelTriangle {
     n: [f32; 3],
 }
 
+/// Planes tested together by [`KernelTriangle::outside_each`].
+pub(crate) const PLANES: usize = 16;
+
+/// [`PLANES`] planes through a common origin by their unit normals, structure-of-arrays.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Planes {
+    pub(crate) x: [f32; PLANES],
+    pub(crate) y: [f32; PLANES],
+    pub(crate) z: [f32; PLANES],
+}
+
 /// A triangle seen from one ray origin: the direction-independent part of the test.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct SeenFrom {
@@ -60,22 +71,23 @@ impl KernelTriangle {
         SeenFrom { n: self.n, a: cross(self.e2, s), b, t_num: dot(self.e2, b) }
     }
 
-    /// Whether the whole triangle, grown by the kernel's [`EDGE_MARGIN`], lies on the negative side of
-    /// one of `planes` (unit normals of planes through `origin`) by more than [`CULL_SLACK`] of its
-    /// corners' extent from the origin: then no ray inside the planes can hit it.
+    /// For each of `planes` (unit normals of planes through `origin`): whether the whole triangle, grown
+    /// by the kernel's [`EDGE_MARGIN`], lies on its negative side by more than [`CULL_SLACK`] of its
+    /// corners' extent from the origin; then no ray on the plane's positive side can hit it. Every plane
+    /// at once, branch-free, so that it compiles to SIMD.
     #[inline(always)]
-    pub(crate) fn outside(&self, origin: [f32; 3], planes: &[[f32; 3]; 4]) -> bool {
+    pub(crate) fn outside_each(&self, origin: [f32; 3], planes: &Planes) -> [bool; PLANES] {
         let a = sub(self.v0, origin);
         let edges = norm1(self.e1) + norm1(self.e2);
         let extent = CULL_SLACK * (norm1(a) + edges) + 2.0 * EDGE_MARGIN * edges;
-        for n in planes {
-            let at_a = dot(*n, a);
-            let farthest = at_a.max(at_a + dot(*n, self.e1)).max(at_a + dot(*n, self.e2));
-            if farthest < -extent {
-                return true;
-            }
-        }
-        false
+        let along = |v: [f32; 3], l: usize| planes.x[l] * v[0] + planes.y[l] * v[1] + planes.z[l] * v[2];
+        std::array::from_fn(|l| {
+            let at_a = along(a, l);
+            let (at_1, at_2) = (at_a + along(self.e1, l), at_a + along(self.e2, l));
+            let far = if at_1 > at_a { at_1 } else { at_a };
+            let far = if at_2 > far { at_2 } else { far };
+            far < -extent
+        })
     }
 
     /// Whether the lumen side faces a ray running along `direction`.

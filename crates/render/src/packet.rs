@@ -7,7 +7,7 @@
 use glam::DVec3;
 use obvhs::cwbvh::node::CwBvhNode;
 
-use crate::kernel::{CULL_SLACK, KernelTriangle, closer};
+use crate::kernel::{CULL_SLACK, KernelTriangle, Planes, closer};
 use crate::scene::{NO_SLOT, WIDTH, child_boxes};
 use crate::view::RayGrid;
 
@@ -38,8 +38,11 @@ pub(crate) struct Packet {
     pixels: Lanes<Option<(u32, u32)>>,
     /// The frustum of the tile, for nodes.
     tile: Frustum,
-    /// The frustum of each block, `None` for a block outside a partial tile.
-    blocks: [Option<Frustum>; 4],
+    /// The four planes of each block's frustum, block after block (zero for a block outside a partial
+    /// tile).
+    block_planes: Planes,
+    /// Whether each block has rays to trace: it lies inside the tile, and some of its rays are asked for.
+    live: [bool; 4],
 }
 
 impl Packet {
@@ -47,13 +50,13 @@ impl Packet {
     /// outside a partial tile repeat a ray of their block (or of the tile), so every lane is a valid ray.
     pub(crate) fn new(rays: &RayGrid, x0: u32, y0: u32, width: u32, height: u32) -> Self {
         let mut pixels = [[None; BLOCK_LANES]; 4];
-        let mut blocks = [None; 4];
+        let (mut block_planes, mut live) = (Planes::default(), [false; 4]);
         let (mut a, mut b) = ([[0.0; BLOCK_LANES]; 4], [[0.0; BLOCK_LANES]; 4]);
-        for (block, frustum_of_block) in blocks.iter_mut().enumerate() {
+        for block in 0..4 {
             let (bx, by) = (x0 + BLOCK * (block as u32 % 2), y0 + BLOCK * (block as u32 / 2));
             let (bw, bh) =
                 ((x0 + width).saturating_sub(bx).min(BLOCK), (y0 + height).saturating_sub(by).min(BLOCK));
-            // An empty block's lanes repeat the tile's first ray; its frustum stays `None`, so it is skipped.
+            // An empty block's lanes repeat the tile's first ray; it is not live, so it is skipped.
             let (fx, fy) = if bw > 0 && bh > 0 { (bx, by) } else { (x0, y0) };
             for lane in 0..BLOCK_LANES {
                 let (i, j) = (lane as u32 % BLOCK, lane as u32 / BLOCK);
@@ -63,7 +66,11 @@ impl Packet {
                 pixels[block][lane] = inside.then_some((x, y));
             }
             if bw > 0 && bh > 0 {
-                *frustum_of_block = Some(frustum(rays, bx, by, bw, bh));
+                for (i, n) in frustum(rays, bx, by, bw, bh).into_iter().enumerate() {
+                    let l = 4 * block + i;
+                    [block_planes.x[l], block_planes.y[l], block_planes.z[l]] = n;
+                }
+                live[block] = true;
             }
         }
         let mut p = Self {
@@ -75,7 +82,8 @@ impl Packet {
             slot: [[NO_SLOT; BLOCK_LANES]; 4],
             pixels,
             tile: frustum(rays, x0, y0, width, height),
-            blocks,
+            block_planes,
+            live,
         };
         for (block, lane) in all_lanes() {
             let [x, y, z] = rays.direction_at(a[block][lane], b[block][lane]);
@@ -102,10 +110,8 @@ impl Packet {
         for (b, l) in all_lanes() {
             self.tmax[b][l] = self.pixels[b][l].map_or(0.0, |(x, y)| limit(x, y));
         }
-        for (frustum, tmax) in self.blocks.iter_mut().zip(&self.tmax) {
-            if tmax.iter().all(|&t| t <= 0.0) {
-                *frustum = None;
-            }
+        for (live, tmax) in self.live.iter_mut().zip(&self.tmax) {
+            *live &= tmax.iter().any(|&t| t > 0.0);
         }
     }
 
@@ -155,15 +161,12 @@ impl Packet {
     /// Tests the rays against `triangle` (in BVH slot `slot`); true if some ray's hit got closer.
     #[inline(always)]
     pub(crate) fn intersect(&mut self, triangle: &KernelTriangle, slot: u32) -> bool {
-        // A leaf's box may overlap the frustum while some of its triangles do not: skip those for all rays.
-        if triangle.outside(self.origin, &self.tile) {
-            return false;
-        }
+        // A leaf's box may overlap the frustum while some of its triangles miss a block's frustum.
+        let outside = triangle.outside_each(self.origin, &self.block_planes);
         let seen = triangle.seen_from(self.origin);
         let mut improved = false;
-        for (block, frustum) in self.blocks.iter().enumerate() {
-            let Some(frustum) = frustum else { continue };
-            if triangle.outside(self.origin, frustum) {
+        for block in 0..4 {
+            if !self.live[block] || outside[4 * block..4 * block + 4].iter().any(|&o| o) {
                 continue;
             }
             let (dx, dy, dz) = (&self.dx[block], &self.dy[block], &self.dz[block]);
