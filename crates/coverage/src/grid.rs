@@ -1,5 +1,5 @@
 //! `PointGrid`: a uniform grid of cells over a point set, each cell's points in small spatially compact
-//! clusters, for the views' scans, the ball and nearest-point queries of the polyps and the arc positions.
+//! clusters, for the views' scans and the polyps' ball queries.
 
 use glam::DVec3;
 
@@ -202,38 +202,6 @@ impl PointGrid {
         found.sort_unstable();
         found
     }
-
-    /// The id of the point of `points` (the set the grid was built from, not empty) nearest to `query`;
-    /// the lowest id among equally near ones.
-    pub(crate) fn nearest(&self, points: &[DVec3], query: DVec3) -> u32 {
-        let home = self.cell_of(query);
-        let mut best = (f64::INFINITY, u32::MAX);
-        let widest = self.dims.iter().copied().max().unwrap_or(1);
-        for ring in 0..widest {
-            for cell in self.ring(home, ring) {
-                for &id in self.points_in(cell) {
-                    let d = points[id as usize].distance_squared(query);
-                    if (d, id) < best {
-                        best = (d, id);
-                    }
-                }
-            }
-            // Points in cells beyond this ring are at least `ring` cells away from the query's (clamped)
-            // cell, which the query lies in or beyond on the far side.
-            let beyond = ring as f64 * self.cell;
-            if best.1 != u32::MAX && best.0 <= beyond * beyond {
-                break;
-            }
-        }
-        best.1
-    }
-
-    /// The cells at Chebyshev distance exactly `ring` from `home`, inside the grid.
-    fn ring(&self, home: [usize; 3], ring: usize) -> impl Iterator<Item = [usize; 3]> + '_ {
-        let span = |a: usize| [home[a].saturating_sub(ring), (home[a] + ring).min(self.dims[a] - 1)];
-        Self::cells([span(0), span(1), span(2)])
-            .filter(move |c| (0..3).map(|a| c[a].abs_diff(home[a])).max().unwrap_or(0) == ring)
-    }
 }
 
 #[cfg(test)]
@@ -248,23 +216,6 @@ mod tests {
                 DVec3::new(30.0 * t.sin(), 20.0 * (0.7 * t).cos(), 2.0 * t) + DVec3::splat((i % 7) as f64)
             })
             .collect()
-    }
-
-    #[test]
-    fn nearest_matches_brute_force_inside_and_outside_the_grid() {
-        let points = scattered();
-        let grid = PointGrid::new(&points, 3.0);
-        for q in 0..300 {
-            let t = q as f64 * 0.91;
-            let query = DVec3::new(60.0 * (1.3 * t).cos(), 45.0 * t.sin(), 3.5 * t - 40.0);
-            let brute = (0..points.len() as u32)
-                .min_by(|&a, &b| {
-                    let (da, db) = (points[a as usize].distance(query), points[b as usize].distance(query));
-                    da.total_cmp(&db).then(a.cmp(&b))
-                })
-                .expect("points");
-            assert_eq!(grid.nearest(&points, query), brute, "query {query}");
-        }
     }
 
     #[test]
@@ -310,6 +261,6 @@ mod tests {
         let points = vec![DVec3::ZERO, DVec3::splat(10_000.0)];
         let grid = PointGrid::new(&points, 2.0);
         assert!(grid.dims.iter().product::<usize>() <= 4, "{:?}", grid.dims);
-        assert_eq!(grid.nearest(&points, DVec3::splat(9_000.0)), 1);
+        assert_eq!(grid.within(&points, DVec3::splat(9_000.0), 1_800.0), vec![1]);
     }
 }

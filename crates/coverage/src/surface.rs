@@ -8,12 +8,11 @@ use rayon::prelude::*;
 
 use crate::grid::PointGrid;
 use crate::samples::{Samples, triangle_area};
+use crate::tree::PointTree;
 use crate::{CoverageError, CoverageParams};
 
 /// Cell side of the sample grid, mm: about a fold's spacing, so a view's reach spans tens of cells.
 const SAMPLE_CELL_MM: f64 = 8.0;
-/// Cell side of the centerline grid, mm: a few centerline steps per cell.
-const CENTERLINE_CELL_MM: f64 = 4.0;
 
 /// The whole surface of one colon, sampled and indexed for measuring coverage. Built once from the mesh,
 /// the centerline and the parameters, then shared by every navigation measured on it.
@@ -124,9 +123,8 @@ pub(crate) fn centroid(mesh: &SurfaceMesh, t: usize) -> DVec3 {
 /// Nearest-centerline-point lookup of arc positions.
 #[derive(Debug)]
 struct ArcLocator {
-    points: Vec<DVec3>,
     arcs: Vec<f64>,
-    grid: PointGrid,
+    tree: PointTree,
     range: (f64, f64),
 }
 
@@ -134,13 +132,12 @@ impl ArcLocator {
     fn new(centerline: &Centerline) -> Self {
         let points: Vec<DVec3> = centerline.points().iter().map(|p| p.position_mm).collect();
         let arcs: Vec<f64> = centerline.points().iter().map(|p| p.arc_mm).collect();
-        let grid = PointGrid::new(&points, CENTERLINE_CELL_MM);
         // A centerline has at least two points with increasing arcs.
         let range = (arcs[0], arcs[arcs.len() - 1]);
-        Self { points, arcs, grid, range }
+        Self { arcs, tree: PointTree::new(&points), range }
     }
 
     fn arc_mm(&self, p: DVec3) -> f64 {
-        self.arcs[self.grid.nearest(&self.points, p) as usize]
+        self.arcs[self.tree.nearest(p) as usize]
     }
 }
