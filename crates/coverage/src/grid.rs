@@ -39,6 +39,8 @@ pub(crate) struct PointGrid {
 /// A cluster of a [`PointGrid`]: its number, its points and their positions, and their bounding box.
 pub(crate) struct Cluster<'g> {
     pub(crate) index: usize,
+    /// Where its points start in the grid's order of all points ([`PointGrid::ids`]).
+    pub(crate) first: usize,
     pub(crate) ids: &'g [u32],
     pub(crate) positions: &'g [DVec3],
     pub(crate) lo: DVec3,
@@ -164,6 +166,16 @@ impl PointGrid {
         &self.ids[self.range(cell)]
     }
 
+    /// The position of the point at `g` of the grid's order.
+    pub(crate) fn position(&self, g: usize) -> DVec3 {
+        self.positions[g]
+    }
+
+    /// Every point's id, cell after cell and cluster after cluster.
+    pub(crate) fn ids(&self) -> &[u32] {
+        &self.ids
+    }
+
     /// Number of clusters.
     pub(crate) fn cluster_count(&self) -> usize {
         self.cluster_end.len()
@@ -181,7 +193,7 @@ impl PointGrid {
         let range = first..self.cluster_end[k] as usize;
         let (lo, hi) = self.cluster_box[k];
         let (ids, positions) = (&self.ids[range.clone()], &self.positions[range]);
-        Cluster { index: k, ids, positions, lo, hi, ball: self.cluster_ball[k] }
+        Cluster { index: k, first, ids, positions, lo, hi, ball: self.cluster_ball[k] }
     }
 
     /// Where the points of `cell` lie in `ids`.

@@ -8,13 +8,12 @@ use glam::DVec3;
 use crate::Surface;
 use crate::camera::{Camera, Pixel};
 use crate::pass::PassIndex;
-use crate::scan::{self, WorkerSeen};
+use crate::scan::{self, Resolved, WorkerSeen};
 
 /// Per-worker scratch, reused from view to view: a view's candidate samples, how far along its ray each
 /// pixel must be cast, and its ID buffer at those pixels.
 pub(crate) struct Scratch {
-    /// `(sample, pass triangle, pixel)` of each candidate.
-    candidates: Vec<(u32, u32, Pixel)>,
+    candidates: Vec<Resolved>,
     /// Per pixel (row-major), mm along its ray; 0 for a pixel no candidate projects into.
     limits: Vec<f32>,
     ids: IdBuffer,
@@ -49,15 +48,14 @@ pub(crate) fn seen_by_view(
     gather(index, surface, camera, tolerance_mm, seen, scratch);
     let Scratch { candidates, limits, ids } = scratch;
     cast_wanted(scene, view, limits, ids);
-    let samples = surface.samples();
-    for &(s, t, px) in candidates.iter() {
-        let i = pixel_index(view, px);
+    for r in candidates.iter() {
+        let (px, i) = (r.pixel, pixel_index(view, r.pixel));
         let shown = match ids.triangles()[i] {
             NO_HIT => cast_pixel(scene, view, px.0, px.1).map(|h| (h.triangle, h.depth_mm)),
             hit => Some((hit, ids.depth_mm()[i])),
         };
-        if shows(shown, camera, px, t, samples.position(s), index.normal(t), tolerance_mm) {
-            seen.mark(s);
+        if shows(shown, camera, px, r.triangle, r.position(surface), r.normal(index), tolerance_mm) {
+            seen.mark(r.sample);
         }
     }
 }
@@ -73,15 +71,14 @@ fn gather(
     scratch: &mut Scratch,
 ) {
     let view = camera.view();
-    let samples = surface.samples();
     let Scratch { candidates, limits, .. } = scratch;
     candidates.clear();
     limits.clear();
     limits.resize(view.pixel_count(), 0.0);
-    scan::for_each_resolved(index, surface, camera, seen, |s, t, px| {
-        candidates.push((s, t, px));
-        let reach = decisive_mm(camera, px, samples.position(s), index.normal(t), tolerance_mm) as f32;
-        let limit = &mut limits[pixel_index(view, px)];
+    scan::for_each_resolved(index, surface, camera, seen, |r| {
+        candidates.push(r);
+        let reach = decisive_mm(camera, r.pixel, r.position(surface), r.normal(index), tolerance_mm) as f32;
+        let limit = &mut limits[pixel_index(view, r.pixel)];
         *limit = limit.max(reach);
     });
 }
@@ -173,11 +170,11 @@ mod tests {
                 // The same candidates decided on the full buffer.
                 let full = cast(scene, view);
                 let (mut scan, mut by_full) = (WorkerSeen::new(surface), Vec::new());
-                scan::for_each_resolved(&index, surface, &camera, &mut scan, |s, t, px| {
-                    let shown = full.hit(px.0, px.1).map(|h| (h.triangle, h.depth_mm));
-                    let p = surface.samples().position(s);
-                    if shows(shown, &camera, px, t, p, index.normal(t), tolerance) {
-                        by_full.push(s);
+                scan::for_each_resolved(&index, surface, &camera, &mut scan, |r| {
+                    let shown = full.hit(r.pixel.0, r.pixel.1).map(|h| (h.triangle, h.depth_mm));
+                    let (p, normal) = (r.position(surface), r.normal(&index));
+                    if shows(shown, &camera, r.pixel, r.triangle, p, normal, tolerance) {
+                        by_full.push(r.sample);
                     }
                 });
                 for s in by_full {

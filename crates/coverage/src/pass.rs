@@ -52,10 +52,11 @@ impl<'a> Pass<'a> {
     }
 }
 
-/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample, its
-/// triangles' unit normals, and per cluster of the sample grid the cone of its samples' normals.
+/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample and
+/// its unit normal, and per cluster of the sample grid the cone of its samples' normals.
 pub(crate) struct PassIndex {
-    /// Per whole-surface sample: the pass triangle holding it, or [`NOT_IN_PASS`].
+    /// Per whole-surface sample, in the order of the sample grid (a scan reads them in sequence): the
+    /// pass triangle holding it, or [`NOT_IN_PASS`]; and that triangle's unit normal.
     owner: Vec<u32>,
     normals: Vec<DVec3>,
     /// Per cluster of the surface's sample grid, the normals of its samples in the pass (those of
@@ -117,14 +118,19 @@ impl PassIndex {
                 }
             }
         }
-        let normals: Vec<DVec3> =
+        let unit: Vec<DVec3> =
             (0..mesh.triangle_count()).map(|t| mesh.face_area_vector(t).normalize_or_zero()).collect();
+        // Both in the grid's order from here on.
         let grid = surface.grid();
+        let owner: Vec<u32> = grid.ids().iter().map(|&s| owner[s as usize]).collect();
+        let normals: Vec<DVec3> =
+            owner.iter().map(|&t| if t == NOT_IN_PASS { DVec3::ZERO } else { unit[t as usize] }).collect();
         let cones = (0..grid.cluster_count())
             .map(|k| {
-                let of_pass =
-                    grid.cluster(k).ids.iter().map(|&s| owner[s as usize]).filter(|&t| t != NOT_IN_PASS);
-                NormalCone::around(of_pass.map(|t| normals[t as usize]).filter(|n| *n != DVec3::ZERO))
+                let cluster = grid.cluster(k);
+                let at = cluster.first..cluster.first + cluster.ids.len();
+                let of_pass = at.filter(|&g| owner[g] != NOT_IN_PASS).map(|g| normals[g]);
+                NormalCone::around(of_pass.filter(|n| *n != DVec3::ZERO))
             })
             .collect();
         Ok(Self { owner, normals, cones })
@@ -136,14 +142,16 @@ impl PassIndex {
         self.cones[k]
     }
 
-    /// The pass triangle holding sample `s`, or [`NOT_IN_PASS`].
-    pub(crate) fn owner(&self, s: u32) -> u32 {
-        self.owner[s as usize]
+    /// The pass triangle holding the sample at position `g` of the sample grid's order, or
+    /// [`NOT_IN_PASS`].
+    pub(crate) fn owner_at(&self, g: usize) -> u32 {
+        self.owner[g]
     }
 
-    /// Unit normal (into the lumen) of pass triangle `t`; zero for a degenerate one.
-    pub(crate) fn normal(&self, t: u32) -> DVec3 {
-        self.normals[t as usize]
+    /// Unit normal (into the lumen) of the pass triangle holding the sample at position `g` of the sample
+    /// grid's order; zero for a degenerate triangle or a sample not in the pass.
+    pub(crate) fn normal_at(&self, g: usize) -> DVec3 {
+        self.normals[g]
     }
 }
 

@@ -27,12 +27,12 @@ pub(crate) fn seen_by_view(
     beyond: f64,
     seen: &mut WorkerSeen,
 ) {
-    let samples = surface.samples();
     let mut sees = Vec::new();
-    for_each_resolved(index, surface, camera, seen, |s, t, _| sees.push((s, t)));
-    for (s, t) in sees {
-        if unoccluded(scene, camera.position(), samples.position(s), index.normal(t), tolerance_mm, beyond) {
-            seen.mark(s);
+    for_each_resolved(index, surface, camera, seen, |r| sees.push(r));
+    for r in sees {
+        let (p, normal) = (r.position(surface), r.normal(index));
+        if unoccluded(scene, camera.position(), p, normal, tolerance_mm, beyond) {
+            seen.mark(r.sample);
         }
     }
 }

@@ -1,6 +1,8 @@
 //! The scan both methods share: the samples a view resolves that its worker has not seen yet, found
 //! through the sample grid, and what a worker has seen so far (`WorkerSeen`).
 
+use glam::DVec3;
+
 use crate::Surface;
 use crate::camera::{Camera, Pixel};
 use crate::grid::PointGrid;
@@ -39,9 +41,35 @@ impl WorkerSeen {
     }
 }
 
-/// Calls `candidate(s, t, pixel)` for every sample `s` of the pass not yet set in `seen` that `camera`
-/// resolves ([`Camera::resolve`], with the unit normal of pass triangle `t` holding it; `pixel` the one
-/// it projects into), found through the sample grid: every cluster of the cells that may hold a resolved
+/// A sample of a pass that a view resolves, as a scan finds it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct Resolved {
+    /// The sample.
+    pub(crate) sample: u32,
+    /// Its place in the sample grid's order, where the grid keeps its position and the pass index its
+    /// normal: [`Resolved::position`], [`Resolved::normal`].
+    pub(crate) at: u32,
+    /// The pass triangle holding it.
+    pub(crate) triangle: u32,
+    /// The pixel it projects into.
+    pub(crate) pixel: Pixel,
+}
+
+impl Resolved {
+    /// The sample's position, mm.
+    pub(crate) fn position(&self, surface: &Surface<'_>) -> DVec3 {
+        surface.grid().position(self.at as usize)
+    }
+
+    /// The unit normal of its pass triangle.
+    pub(crate) fn normal(&self, index: &PassIndex) -> DVec3 {
+        index.normal_at(self.at as usize)
+    }
+}
+
+/// Calls `candidate` for every sample of the pass not yet set in `seen` that `camera` resolves
+/// ([`Camera::resolve`], with the unit normal of the pass triangle holding it), found through the sample
+/// grid: every cluster of the cells that may hold a resolved
 /// point is scanned, except those `seen` has done and those whose box and normals rule out any resolved
 /// point ([`Camera::may_resolve`]); a cluster found with nothing of the pass left unseen is done. Both
 /// methods find their candidates so; they differ only in how they decide occlusion. Returns how many
@@ -51,7 +79,7 @@ pub(crate) fn for_each_resolved(
     surface: &Surface<'_>,
     camera: &Camera,
     seen: &mut WorkerSeen,
-    mut candidate: impl FnMut(u32, u32, Pixel),
+    mut candidate: impl FnMut(Resolved),
 ) -> usize {
     let mut read = 0;
     let grid = surface.grid();
@@ -74,18 +102,18 @@ pub(crate) fn for_each_resolved(
             }
             let mut unseen = false;
             read += cluster.ids.len();
-            for (&s, &p) in cluster.ids.iter().zip(cluster.positions) {
+            for (g, (&s, &p)) in (cluster.first..).zip(cluster.ids.iter().zip(cluster.positions)) {
                 // Cheapest first: the seen bits are the smallest array, the owners come next.
                 if seen.has(s) {
                     continue;
                 }
-                let t = index.owner(s);
+                let t = index.owner_at(g);
                 if t == NOT_IN_PASS {
                     continue;
                 }
                 unseen = true;
-                if let Some(px) = camera.resolve(p, || index.normal(t)) {
-                    candidate(s, t, px);
+                if let Some(pixel) = camera.resolve(p, || index.normal_at(g)) {
+                    candidate(Resolved { sample: s, at: g as u32, triangle: t, pixel });
                 }
             }
             if !unseen {
@@ -119,19 +147,21 @@ mod tests {
             for view in pass.views() {
                 let camera = Camera::new(view, params.max_footprint_mm2);
                 let mut scanned = Vec::new();
-                looked_at +=
-                    for_each_resolved(&index, surface, &camera, &mut WorkerSeen::new(surface), |s, t, px| {
-                        scanned.push((s, t, px));
-                    });
+                let mut seen = WorkerSeen::new(surface);
+                looked_at += for_each_resolved(&index, surface, &camera, &mut seen, |r| scanned.push(r));
                 scanned.sort_unstable();
-                let brute: Vec<(u32, u32, Pixel)> = (0..samples.len() as u32)
-                    .filter_map(|s| {
-                        let t = index.owner(s);
-                        (t != NOT_IN_PASS)
-                            .then(|| camera.resolve(samples.position(s), || index.normal(t)))?
-                            .map(|px| (s, t, px))
+                let grid = surface.grid();
+                let mut brute: Vec<Resolved> = (0..samples.len())
+                    .filter_map(|g| {
+                        let (sample, triangle) = (grid.ids()[g], index.owner_at(g));
+                        let p = samples.position(sample);
+                        let at = g as u32;
+                        (triangle != NOT_IN_PASS)
+                            .then(|| camera.resolve(p, || index.normal_at(g)))?
+                            .map(|pixel| Resolved { sample, at, triangle, pixel })
                     })
                     .collect();
+                brute.sort_unstable();
                 assert_eq!(scanned, brute, "pass {i}, view {view:?}");
                 found += brute.len();
                 every += samples.len();
