@@ -13,7 +13,7 @@ use crate::scan::{self, Resolved, WorkerSeen};
 /// Per-worker scratch, reused from view to view: a view's candidate samples, how far along its ray each
 /// pixel must be cast, and its ID buffer at those pixels.
 pub(crate) struct Scratch {
-    candidates: Vec<Resolved>,
+    candidates: Vec<(Resolved, Sight)>,
     /// Per pixel (row-major), mm along its ray; 0 for a pixel no candidate projects into.
     limits: Vec<f32>,
     ids: IdBuffer,
@@ -48,13 +48,13 @@ pub(crate) fn seen_by_view(
     gather(index, surface, camera, tolerance_mm, seen, scratch);
     let Scratch { candidates, limits, ids } = scratch;
     cast_wanted(scene, view, limits, ids);
-    for r in candidates.iter() {
+    for (r, sight) in candidates.iter() {
         let (px, i) = (r.pixel, pixel_index(view, r.pixel));
         let shown = match ids.triangles()[i] {
             NO_HIT => cast_pixel(scene, view, px.0, px.1).map(|h| (h.triangle, h.depth_mm)),
             hit => Some((hit, ids.depth_mm()[i])),
         };
-        if shows(shown, camera, px, r.triangle, r.position(surface), r.normal(index), tolerance_mm) {
+        if shows(shown, camera, r.triangle, r.position(surface), r.normal(index), sight, tolerance_mm) {
             seen.mark(r.sample);
         }
     }
@@ -76,8 +76,10 @@ fn gather(
     limits.clear();
     limits.resize(view.pixel_count(), 0.0);
     scan::for_each_resolved(index, surface, camera, seen, |r| {
-        candidates.push(r);
-        let reach = decisive_mm(camera, r.pixel, r.position(surface), r.normal(index), tolerance_mm) as f32;
+        let p = r.position(surface);
+        let sight = Sight::of(camera, r.pixel, p, r.normal(index));
+        candidates.push((r, sight));
+        let reach = decisive_mm(camera, p, &sight, tolerance_mm) as f32;
         let limit = &mut limits[pixel_index(view, r.pixel)];
         *limit = limit.max(reach);
     });
@@ -88,26 +90,35 @@ fn pixel_index(view: &View, (x, y): Pixel) -> usize {
     y as usize * view.width() as usize + x as usize
 }
 
-/// How far along the ray of pixel `px` a hit can decide whether the pixel [`shows`] the point `p` (unit
-/// normal `normal`): a hit farther than the point's distance plus twice the distance from it to where
-/// the ray meets its plane, plus the tolerance, is too far from `p` to show it, and cannot be on `p`'s
-/// own triangle, which the ray meets on that plane. A relative 1e-4 and 1 µm cover rounding.
-fn decisive_mm(camera: &Camera, px: Pixel, p: DVec3, normal: DVec3, tolerance_mm: f64) -> f64 {
-    let (_, crossing) = plane_crossing(camera, px, p, normal);
-    let off_plane = crossing.map_or(0.0, |on_plane| on_plane.distance(p));
+/// How far along its pixel's ray (`sight`) a hit can decide whether the pixel [`shows`] the point `p`: a
+/// hit farther than the point's distance plus twice the distance from it to where the ray meets its
+/// plane, plus the tolerance, is too far from `p` to show it, and cannot be on `p`'s own triangle, which
+/// the ray meets on that plane. A relative 1e-4 and 1 µm cover rounding.
+fn decisive_mm(camera: &Camera, p: DVec3, sight: &Sight, tolerance_mm: f64) -> f64 {
+    let off_plane = sight.on_plane.map_or(0.0, |on_plane| on_plane.distance(p));
     (camera.position().distance(p) + 2.0 * off_plane + tolerance_mm) * (1.0 + 1e-4) + 1e-3
 }
 
-/// The unit ray of pixel `px`, and where it meets the plane of the point `p` (unit normal `normal`) when
-/// it meets it from the front; `None` when it runs along the plane or meets it from behind.
-fn plane_crossing(camera: &Camera, px: Pixel, p: DVec3, normal: DVec3) -> (DVec3, Option<DVec3>) {
-    let (origin, ray) = (camera.position(), camera.pixel_ray(px));
-    let towards = normal.dot(ray);
-    (ray, (towards < 0.0).then(|| origin + ray * (normal.dot(p - origin) / towards)))
+/// A point's line of sight through the pixel it projects into: the pixel's unit ray, and where that
+/// meets the point's plane when it meets it from the front (`None` when it runs along the plane or meets
+/// it from behind). Worked out once per candidate, for [`decisive_mm`] and [`shows`].
+#[derive(Clone, Copy, Debug)]
+struct Sight {
+    ray: DVec3,
+    on_plane: Option<DVec3>,
 }
 
-/// Whether a pixel `px` showing `shown` (the triangle and depth its ray hits first, `None` for nothing)
-/// shows the point `p` of triangle `t` (unit normal `normal`): it shows `t` itself; or nothing at all (`p`
+impl Sight {
+    /// The line of sight to the point `p` (unit normal `normal`) through pixel `px`.
+    fn of(camera: &Camera, px: Pixel, p: DVec3, normal: DVec3) -> Self {
+        let (origin, ray) = (camera.position(), camera.pixel_ray(px));
+        let towards = normal.dot(ray);
+        Self { ray, on_plane: (towards < 0.0).then(|| origin + ray * (normal.dot(p - origin) / towards)) }
+    }
+}
+
+/// Whether a pixel showing `shown` (the triangle and depth its ray hits first, `None` for nothing) shows
+/// the point `p` of triangle `t` (unit normal `normal`) it is the `sight` of: it shows `t` itself; or nothing at all (`p`
 /// is on the mesh's outline); or the surface around `p` with nothing standing in front — a hit no more
 /// than `tolerance_mm` in front of `t`'s plane, and about as far from `p` as the pixel's ray meets that
 /// plane (twice as far, plus the tolerance, for the surface's curvature). The distance test rejects a
@@ -116,10 +127,10 @@ fn plane_crossing(camera: &Camera, px: Pixel, p: DVec3, normal: DVec3) -> (DVec3
 fn shows(
     shown: Option<(u32, f32)>,
     camera: &Camera,
-    px: Pixel,
     t: u32,
     p: DVec3,
     normal: DVec3,
+    sight: &Sight,
     tolerance_mm: f64,
 ) -> bool {
     let Some((triangle, depth)) = shown else {
@@ -129,10 +140,10 @@ fn shows(
         return true;
     }
     // A ray meeting the plane from behind (at grazing incidence) cannot vouch for the point.
-    let (ray, Some(on_plane)) = plane_crossing(camera, px, p, normal) else {
+    let Some(on_plane) = sight.on_plane else {
         return false;
     };
-    let hit = camera.position() + ray * f64::from(depth);
+    let hit = camera.position() + sight.ray * f64::from(depth);
     normal.dot(hit - p) <= tolerance_mm && hit.distance(p) <= 2.0 * on_plane.distance(p) + tolerance_mm
 }
 
@@ -173,7 +184,8 @@ mod tests {
                 scan::for_each_resolved(&index, surface, &camera, &mut scan, |r| {
                     let shown = full.hit(r.pixel.0, r.pixel.1).map(|h| (h.triangle, h.depth_mm));
                     let (p, normal) = (r.position(surface), r.normal(&index));
-                    if shows(shown, &camera, r.pixel, r.triangle, p, normal, tolerance) {
+                    let sight = Sight::of(&camera, r.pixel, p, normal);
+                    if shows(shown, &camera, r.triangle, p, normal, &sight, tolerance) {
                         by_full.push(r.sample);
                     }
                 });
