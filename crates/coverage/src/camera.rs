@@ -92,9 +92,9 @@ impl Camera {
         Some((x as u32, y as u32))
     }
 
-    /// Whether some point of the ball `(m, ρ)` with a unit normal in `cone` may pass [`Camera::resolve`];
-    /// `lo` the ball's box's corner with the least coordinates. False only when none can face the camera
-    /// with one pixel covering at most the allowed area.
+    /// Whether some point of the box `[lo, hi]` with a unit normal in `cone` may pass [`Camera::resolve`]
+    /// (`ball`, centre `m` and radius `ρ`, holds the box). False only when none can face the camera with
+    /// one pixel covering at most the allowed area.
     ///
     /// For `p` in the ball and `n` in the cone, the facing term `n · (c − p)` is at most
     /// `n · (c − m) + ρ`, and `n · (c − m)` at most `|c − m| cos(φ − β)` for `φ` the angle from the

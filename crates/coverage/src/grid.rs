@@ -138,7 +138,7 @@ impl PointGrid {
         [0, 1, 2].map(|a| (rel[a].floor().max(0.0) as usize).min(self.dims[a] - 1))
     }
 
-    /// Index of a cell, `0 .. cell_count()`.
+    /// Index of a cell, from 0 to the number of cells.
     pub(crate) fn flat(&self, [i, j, k]: [usize; 3]) -> usize {
         (k * self.dims[1] + j) * self.dims[0] + i
     }

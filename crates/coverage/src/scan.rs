@@ -69,11 +69,10 @@ impl Resolved {
 
 /// Calls `candidate` for every sample of the pass not yet set in `seen` that `camera` resolves
 /// ([`Camera::resolve`], with the unit normal of the pass triangle holding it), found through the sample
-/// grid: every cluster of the cells that may hold a resolved
-/// point is scanned, except those `seen` has done and those whose box and normals rule out any resolved
-/// point ([`Camera::may_resolve`]); a cluster found with nothing of the pass left unseen is done. Both
-/// methods find their candidates so; they differ only in how they decide occlusion. Returns how many
-/// samples it read.
+/// grid: every cluster of the cells that may hold a resolved point is scanned, except those `seen` has
+/// done and those whose box and normals rule out any resolved point ([`Camera::may_resolve`]); a cluster
+/// found with nothing of the pass left unseen is done. Both methods find their candidates so; they
+/// differ only in how they decide occlusion. Returns how many samples it read.
 pub(crate) fn for_each_resolved(
     index: &PassIndex,
     surface: &Surface<'_>,

@@ -24,6 +24,9 @@ type Frustum = [[f32; 3]; 4];
 /// Per lane of each block.
 type Lanes<T> = [[T; BLOCK_LANES]; 4];
 
+// The four blocks' frusta, four planes each, are tested as one set.
+const _: () = assert!(crate::kernel::PLANES == 4 * 4);
+
 /// The rays of one tile, structure-of-arrays in fixed-size blocks so that the per-ray loops compile to
 /// SIMD across rays, with their closest hits so far. Lane `4 j + i` of block `b` is pixel `(i, j)` of
 /// that block (blocks row-major in the tile).
