@@ -75,7 +75,7 @@ pub fn measure_coverage<'s>(
         let scene = pass.scene();
         // Each worker marks what its views see in a bitset of its own; the bitsets are or-ed together,
         // which gives the same bits in any grouping. A worker takes consecutive views in order, so by either
-        // method each skips the samples the ones before it saw, and the grid cells it has seen all of.
+        // method each skips the samples the ones before it saw, and the grid's clusters it has seen all of.
         let by_worker = match method {
             Method::IdBuffer => pass
                 .views()
@@ -338,11 +338,11 @@ pub fn agreement_pp<'s>(a: &Coverage<'s>, b: &Coverage<'s>) -> Result<f64, Cover
 mod tests {
     use super::*;
     use crate::CoverageParams;
-    use crate::testing::with_small_passes;
+    use crate::testing::{each_view, with_small_passes};
 
-    /// What a worker carries from view to view (the samples it saw, the grid cells it has seen all of)
-    /// changes nothing: by either method, on every 6th view of the small phantom's
-    /// passes, the coverage equals the union of each view measured on its own.
+    /// What a worker carries from view to view (the samples it saw, the clusters it has seen all of)
+    /// changes nothing: by either method, on every 6th view of the small phantom's passes, the coverage
+    /// equals the union of each view measured on its own.
     #[test]
     fn a_worker_s_history_decides_nothing() {
         let params = CoverageParams::default();
@@ -351,25 +351,18 @@ mod tests {
             for method in [Method::IdBuffer, Method::Rays] {
                 let measured = measure_coverage(surface, passes, method).unwrap();
                 let mut alone = vec![0u64; words];
-                for (i, pass) in passes.iter().enumerate() {
-                    let index = PassIndex::new(surface, pass, i).unwrap();
-                    for view in pass.views() {
-                        let camera = Camera::new(view, params.max_footprint_mm2);
-                        let mut seen = WorkerSeen::new(surface);
-                        let (scene, tolerance) = (pass.scene(), params.occlusion_tolerance_mm);
-                        if method == Method::IdBuffer {
-                            let scratch = &mut idbuffer::Scratch::new();
-                            idbuffer::seen_by_view(
-                                scene, &index, surface, &camera, tolerance, scratch, &mut seen,
-                            );
-                        } else {
-                            let beyond = rays::BEYOND_SAMPLE;
-                            rays::seen_by_view(scene, &index, surface, &camera, tolerance, beyond, &mut seen);
-                        }
-                        let bits = seen.into_samples();
-                        alone = or_bits(alone, bits);
+                each_view(surface, passes, &params, |_, pass, index, camera| {
+                    let mut seen = WorkerSeen::new(surface);
+                    let (scene, tolerance) = (pass.scene(), params.occlusion_tolerance_mm);
+                    if method == Method::IdBuffer {
+                        let scratch = &mut idbuffer::Scratch::new();
+                        idbuffer::seen_by_view(scene, index, surface, camera, tolerance, scratch, &mut seen);
+                    } else {
+                        let beyond = rays::BEYOND_SAMPLE;
+                        rays::seen_by_view(scene, index, surface, camera, tolerance, beyond, &mut seen);
                     }
-                }
+                    alone = or_bits(std::mem::take(&mut alone), seen.into_samples());
+                });
                 assert_eq!(measured.seen_bits(), &alone[..], "{method:?}");
                 assert!(measured.seen_sample_count() > 50_000, "{}", measured.seen_sample_count());
             }

@@ -153,7 +153,7 @@ mod tests {
     use flyover_render::cast;
 
     use super::*;
-    use crate::testing::with_small_passes;
+    use crate::testing::{each_view, with_small_passes};
     use crate::{CoverageParams, Pass};
 
     /// Casting only the candidates' pixels, each only as deep as [`decisive_mm`], decides nothing: on
@@ -167,43 +167,39 @@ mod tests {
     }
 
     fn check_casting(surface: &Surface<'_>, passes: &[Pass<'_>], params: &CoverageParams) {
-        let (footprint, tolerance) = (params.max_footprint_mm2, params.occlusion_tolerance_mm);
+        let tolerance = params.occlusion_tolerance_mm;
         let (mut seen_total, mut cut_short, mut cast_pixels, mut pixels) = (0, 0, 0, 0);
-        for (i, pass) in passes.iter().enumerate() {
-            let index = PassIndex::new(surface, pass, i).unwrap();
-            let scene = pass.scene();
-            let mut scratch = Scratch::new();
-            for view in pass.views() {
-                let camera = Camera::new(view, footprint);
-                let mut limited = WorkerSeen::new(surface);
-                seen_by_view(scene, &index, surface, &camera, tolerance, &mut scratch, &mut limited);
-                let limited = limited.into_samples();
-                // The same candidates decided on the full buffer.
-                let full = cast(scene, view);
-                let (mut scan, mut by_full) = (WorkerSeen::new(surface), Vec::new());
-                scan::for_each_resolved(&index, surface, &camera, &mut scan, |r| {
-                    let shown = full.hit(r.pixel.0, r.pixel.1).map(|h| (h.triangle, h.depth_mm));
-                    let (p, normal) = (r.position(surface), r.normal(&index));
-                    let sight = Sight::of(&camera, r.pixel, p, normal);
-                    if shows(shown, &camera, r.triangle, p, normal, &sight, tolerance) {
-                        by_full.push(r.sample);
-                    }
-                });
-                for s in by_full {
-                    scan.mark(s);
+        let mut scratch = Scratch::new();
+        each_view(surface, passes, params, |i, pass, index, camera| {
+            let (scene, view) = (pass.scene(), camera.view());
+            let mut limited = WorkerSeen::new(surface);
+            seen_by_view(scene, index, surface, camera, tolerance, &mut scratch, &mut limited);
+            let limited = limited.into_samples();
+            // The same candidates decided on the full buffer.
+            let full = cast(scene, view);
+            let (mut scan, mut by_full) = (WorkerSeen::new(surface), Vec::new());
+            scan::for_each_resolved(index, surface, camera, &mut scan, |r| {
+                let shown = full.hit(r.pixel.0, r.pixel.1).map(|h| (h.triangle, h.depth_mm));
+                let (p, normal) = (r.position(surface), r.normal(index));
+                let sight = Sight::of(camera, r.pixel, p, normal);
+                if shows(shown, camera, r.triangle, p, normal, &sight, tolerance) {
+                    by_full.push(r.sample);
                 }
-                assert_eq!(limited, scan.into_samples(), "pass {i}, view {view:?}");
-                seen_total += limited.iter().map(|w| w.count_ones()).sum::<u32>();
-                // What the limits left out: asked pixels whose hit lies beyond their limit.
-                let asked = scratch.limits.iter().enumerate().filter(|&(_, &l)| l > 0.0);
-                for (p, _) in asked {
-                    cast_pixels += 1;
-                    cut_short +=
-                        usize::from(scratch.ids.triangles()[p] == NO_HIT && full.triangles()[p] != NO_HIT);
-                }
-                pixels += view.pixel_count();
+            });
+            for s in by_full {
+                scan.mark(s);
             }
-        }
+            assert_eq!(limited, scan.into_samples(), "pass {i}, view {view:?}");
+            seen_total += limited.iter().map(|w| w.count_ones()).sum::<u32>();
+            // What the limits left out: asked pixels whose hit lies beyond their limit.
+            let asked = scratch.limits.iter().enumerate().filter(|&(_, &l)| l > 0.0);
+            for (p, _) in asked {
+                cast_pixels += 1;
+                cut_short +=
+                    usize::from(scratch.ids.triangles()[p] == NO_HIT && full.triangles()[p] != NO_HIT);
+            }
+            pixels += view.pixel_count();
+        });
         eprintln!("{seen_total} samples seen; {cast_pixels} of {pixels} pixels cast, {cut_short} cut short");
         assert!(seen_total > 10_000 && cut_short > 100, "{seen_total} seen, {cut_short} cut short");
         assert!(cast_pixels * 2 < pixels, "{cast_pixels} of {pixels} pixels cast");

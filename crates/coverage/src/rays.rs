@@ -12,10 +12,9 @@ use crate::scan::{WorkerSeen, for_each_resolved};
 /// How far past a sample, relative to its distance, its occlusion ray looks.
 pub(crate) const BEYOND_SAMPLE: f64 = 1e-4;
 
-/// Marks in `seen` (the worker's seen samples) the samples the camera sees, found through the sample
-/// grid: every cell that may hold a resolved point is scanned, and each of the pass's samples in it is
-/// kept when it passes [`Camera::resolve`] and nothing on its line of sight stands more than
-/// `tolerance_mm` in front of its triangle's plane. The occlusion rays look `beyond` (relative to the
+/// Marks in `seen` (the worker's seen samples) the samples the camera sees: each sample of the pass that
+/// the shared scan finds resolved ([`for_each_resolved`]) is kept when nothing on its line of sight
+/// stands more than `tolerance_mm` in front of its triangle's plane. The occlusion rays look `beyond` (relative to the
 /// sample's distance; [`BEYOND_SAMPLE`] suffices) past their samples. Samples already set cost no ray:
 /// a worker runs its views in camera order, and each sees much of what the one before saw.
 pub(crate) fn seen_by_view(
@@ -66,7 +65,7 @@ fn unoccluded(
 mod tests {
     use super::*;
     use crate::CoverageParams;
-    use crate::testing::with_small_passes;
+    use crate::testing::{each_view, with_small_passes};
 
     /// Stopping the occlusion rays just past their samples decides nothing: on every 24th view of the
     /// small phantom's fly-through (whole surface) and fly-over (each half), every view sees exactly the
@@ -76,21 +75,17 @@ mod tests {
         let params = CoverageParams::default();
         with_small_passes(24, &params, |surface, passes| {
             let mut seen = 0;
-            for (i, pass) in passes.iter().enumerate() {
-                let index = PassIndex::new(surface, pass, i).unwrap();
-                for view in pass.views() {
-                    let camera = Camera::new(view, params.max_footprint_mm2);
-                    let by_rays = |beyond| {
-                        let mut seen = WorkerSeen::new(surface);
-                        let tolerance = params.occlusion_tolerance_mm;
-                        seen_by_view(pass.scene(), &index, surface, &camera, tolerance, beyond, &mut seen);
-                        seen.into_samples()
-                    };
-                    let limited = by_rays(BEYOND_SAMPLE);
-                    assert_eq!(limited, by_rays(f64::INFINITY), "pass {i}, view {view:?}");
-                    seen += limited.iter().map(|w| w.count_ones()).sum::<u32>();
-                }
-            }
+            each_view(surface, passes, &params, |i, pass, index, camera| {
+                let by_rays = |beyond| {
+                    let mut seen = WorkerSeen::new(surface);
+                    let tolerance = params.occlusion_tolerance_mm;
+                    seen_by_view(pass.scene(), index, surface, camera, tolerance, beyond, &mut seen);
+                    seen.into_samples()
+                };
+                let limited = by_rays(BEYOND_SAMPLE);
+                assert_eq!(limited, by_rays(f64::INFINITY), "pass {i}, view {:?}", camera.view());
+                seen += limited.iter().map(|w| w.count_ones()).sum::<u32>();
+            });
             assert!(seen > 5_000, "{seen} samples seen");
         });
     }

@@ -127,7 +127,7 @@ pub(crate) fn for_each_resolved(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::testing::with_small_passes;
+    use crate::testing::{each_view, with_small_passes};
     use crate::{CoverageParams, Pass};
 
     /// The scan finds exactly what testing every sample of the pass finds — the cells and clusters it
@@ -141,31 +141,27 @@ mod tests {
     fn check_scan(surface: &Surface<'_>, passes: &[Pass<'_>], params: &CoverageParams) {
         let samples = surface.samples();
         let (mut found, mut looked_at, mut every) = (0usize, 0usize, 0usize);
-        for (i, pass) in passes.iter().enumerate() {
-            let index = PassIndex::new(surface, pass, i).unwrap();
-            for view in pass.views() {
-                let camera = Camera::new(view, params.max_footprint_mm2);
-                let mut scanned = Vec::new();
-                let mut seen = WorkerSeen::new(surface);
-                looked_at += for_each_resolved(&index, surface, &camera, &mut seen, |r| scanned.push(r));
-                scanned.sort_unstable();
-                let grid = surface.grid();
-                let mut brute: Vec<Resolved> = (0..samples.len())
-                    .filter_map(|g| {
-                        let (sample, triangle) = (grid.ids()[g], index.owner_at(g));
-                        let p = samples.position(sample);
-                        let at = g as u32;
-                        (triangle != NOT_IN_PASS)
-                            .then(|| camera.resolve(p, || index.normal_at(g)))?
-                            .map(|pixel| Resolved { sample, at, triangle, pixel })
-                    })
-                    .collect();
-                brute.sort_unstable();
-                assert_eq!(scanned, brute, "pass {i}, view {view:?}");
-                found += brute.len();
-                every += samples.len();
-            }
-        }
+        each_view(surface, passes, params, |i, _, index, camera| {
+            let mut scanned = Vec::new();
+            let mut seen = WorkerSeen::new(surface);
+            looked_at += for_each_resolved(index, surface, camera, &mut seen, |r| scanned.push(r));
+            scanned.sort_unstable();
+            let grid = surface.grid();
+            let mut brute: Vec<Resolved> = (0..samples.len())
+                .filter_map(|g| {
+                    let (sample, triangle) = (grid.ids()[g], index.owner_at(g));
+                    let p = samples.position(sample);
+                    let at = g as u32;
+                    (triangle != NOT_IN_PASS)
+                        .then(|| camera.resolve(p, || index.normal_at(g)))?
+                        .map(|pixel| Resolved { sample, at, triangle, pixel })
+                })
+                .collect();
+            brute.sort_unstable();
+            assert_eq!(scanned, brute, "pass {i}, view {:?}", camera.view());
+            found += brute.len();
+            every += samples.len();
+        });
         eprintln!("{found} resolved; the scan looked at {looked_at} of {every} samples");
         assert!(found > 100_000, "{found}");
         assert!(looked_at * 4 < every, "{looked_at} of {every}");

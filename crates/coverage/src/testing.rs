@@ -1,11 +1,13 @@
-//! Test support: the small phantom's surface and its passes (fly-through and both fly-over halves), for the
-//! unit tests that check a method's shortcuts view by view.
+//! Test support: the small phantom's surface and its passes (fly-through and both fly-over halves), and a
+//! walk over their views, for the unit tests that check a method's shortcuts view by view.
 
 use flyover_camera::{Frame, View as Shot};
 use flyover_phantom::{PhantomParams, Preset};
 use flyover_pipeline::{Input, StageParams, run_stages};
 use flyover_render::{Scene, View, views_of};
 
+use crate::camera::Camera;
+use crate::pass::PassIndex;
 use crate::{CoverageParams, Pass, Surface};
 
 /// Runs `check` on the small phantom's surface (sampled with `params`) and its three passes: the
@@ -33,4 +35,21 @@ pub(crate) fn with_small_passes(
         passes.push(Pass::part(scene, run.halves.halves()[h].source_triangles(), &flyover[h]));
     }
     check(&surface, &passes);
+}
+
+/// Runs `check` on every view of `passes` (over `surface`) in order, with the pass's position, the pass,
+/// its index and the view's camera (with the footprint of `params`).
+#[allow(clippy::unwrap_used)]
+pub(crate) fn each_view(
+    surface: &Surface<'_>,
+    passes: &[Pass<'_>],
+    params: &CoverageParams,
+    mut check: impl FnMut(usize, &Pass<'_>, &PassIndex, &Camera),
+) {
+    for (i, pass) in passes.iter().enumerate() {
+        let index = PassIndex::new(surface, pass, i).unwrap();
+        for view in pass.views() {
+            check(i, pass, &index, &Camera::new(view, params.max_footprint_mm2));
+        }
+    }
 }

@@ -202,8 +202,9 @@ fn cast_wanted_with(
     let (width, height) = (view.width(), view.height());
     assert!(limits.len() >= view.pixel_count(), "{} limits for {} pixels", limits.len(), view.pixel_count());
     ids.reset(width, height);
+    let at = |x: u32, y: u32| y as usize * width as usize + x as usize;
     // NaN becomes 0: not asked.
-    let limit = |x: u32, y: u32| limits[y as usize * width as usize + x as usize].max(0.0);
+    let limit = |x: u32, y: u32| limits[at(x, y)].max(0.0);
     let rays = view.rays();
     for y0 in (0..height).step_by(TILE as usize) {
         for x0 in (0..width).step_by(TILE as usize) {
@@ -223,13 +224,13 @@ fn cast_wanted_with(
                 packet.limit_rays(limit);
                 scene.trace_packet(&mut packet, stack);
                 for (x, y, slot, t, direction) in packet.results().filter(|r| r.2 != NO_SLOT) {
-                    ids.set(y as usize * width as usize + x as usize, scene.hit(slot, t, direction));
+                    ids.set(at(x, y), scene.hit(slot, t, direction));
                 }
             } else if count > 0 {
                 for (x, y) in asked() {
                     let direction = view.ray_direction(x, y);
                     if let Some(hit) = scene.first_hit_unit(view.position(), direction, limit(x, y), stack) {
-                        ids.set(y as usize * width as usize + x as usize, hit);
+                        ids.set(at(x, y), hit);
                     }
                 }
             }
