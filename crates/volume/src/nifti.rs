@@ -55,9 +55,10 @@ use crate::{Geometry, GeometryError, Volume, Voxel};
 /// CT colonography scan. Raise [`ReadLimits::max_voxels`] to read bigger files.
 pub const MAX_VOXELS: u64 = 1 << 31;
 
-/// Deflate level for `.nii.gz` output. Measured on a 105 M-voxel int16 CT-like volume with flate2's
-/// default backend (miniz_oxide): level 2 compresses as fast as level 1 but 18% smaller (38% of the
-/// raw size), while level 3 takes 2.7× as long for 6% less and the default 6 takes 15×.
+/// Deflate level for `.nii.gz` output. Measured with flate2's zlib-rs backend on the 152 M-voxel int16
+/// clinical phantom: level 2 writes 52% of the raw size in 3.4 s, while level 1 (zlib's quick mode) leaves
+/// 75%, and levels 3 and 6 take 1.4× and 1.6× as long for 1% less. (miniz_oxide, flate2's default, took
+/// 3.7 s at level 2 for 54%, and read the file back 1.4× slower.)
 pub const GZIP_LEVEL: u32 = 2;
 
 /// Size of a NIfTI-1 header, and the value of its first field.
