@@ -779,7 +779,11 @@ fn scenes_of<'c, 'm>(
     }
     let started = Instant::now();
     let [h1, h2] = halves.halves();
-    let (whole, halves) = (Scene::new(mesh)?, [Scene::new(h1.mesh())?, Scene::new(h2.mesh())?]);
+    // The whole surface has as many triangles as both halves: one core builds it while the other builds
+    // the halves (obvhs's own threads leave most of each build serial).
+    let (whole, (first, second)) =
+        rayon::join(|| Scene::new(mesh), || (Scene::new(h1.mesh()), Scene::new(h2.mesh())));
+    let (whole, halves) = (whole?, [first?, second?]);
     let seconds = started.elapsed().as_secs_f64();
     Ok(cell.get_or_init(|| Scenes { whole, halves, seconds }))
 }
