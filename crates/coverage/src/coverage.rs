@@ -9,7 +9,7 @@ use crate::idbuffer::{self, Scratch};
 use crate::pass::PassIndex;
 use crate::patches::{Patch, find_patches};
 use crate::rays;
-use crate::scan::WorkerSeen;
+use crate::scan::Seen;
 use crate::{CoverageError, Pass, Surface};
 
 /// How "seen" is decided; both apply the same criterion (see the crate documentation).
@@ -73,47 +73,22 @@ pub fn measure_coverage<'s>(
     let mut seen = vec![0u64; words];
     for (pass, index) in passes.iter().zip(&indexes) {
         let scene = pass.scene();
-        // Each worker marks what its views see in a bitset of its own; the bitsets are or-ed together,
-        // which gives the same bits in any grouping. A worker takes consecutive views in order, so by either
-        // method each skips the samples the ones before it saw, and the grid's clusters it has seen all of.
-        let by_worker = match method {
-            Method::IdBuffer => pass
-                .views()
-                .par_iter()
-                .fold(
-                    || (Scratch::new(), WorkerSeen::new(surface)),
-                    |(mut scratch, mut seen), view| {
-                        let camera = Camera::new(view, footprint);
-                        idbuffer::seen_by_view(
-                            scene,
-                            index,
-                            surface,
-                            &camera,
-                            tolerance,
-                            &mut scratch,
-                            &mut seen,
-                        );
-                        (scratch, seen)
-                    },
-                )
-                .map(|(_, seen)| seen.into_samples())
-                .reduce(|| vec![0u64; words], or_bits),
-            Method::Rays => pass
-                .views()
-                .par_iter()
-                .fold(
-                    || WorkerSeen::new(surface),
-                    |mut seen, view| {
-                        let camera = Camera::new(view, footprint);
-                        let beyond = rays::BEYOND_SAMPLE;
-                        rays::seen_by_view(scene, index, surface, &camera, tolerance, beyond, &mut seen);
-                        seen
-                    },
-                )
-                .map(WorkerSeen::into_samples)
-                .reduce(|| vec![0u64; words], or_bits),
-        };
-        seen = or_bits(seen, by_worker);
+        // The threads share what the pass's views have seen (see `Seen`): rayon hands each a run of
+        // consecutive views, taken in order, so by either method each view skips the samples the views
+        // before it saw, on any thread, and the grid's clusters they have seen all of.
+        let pass_seen = Seen::new(surface);
+        match method {
+            Method::IdBuffer => pass.views().par_iter().for_each_init(Scratch::new, |scratch, view| {
+                let camera = Camera::new(view, footprint);
+                idbuffer::seen_by_view(scene, index, surface, &camera, tolerance, scratch, &pass_seen);
+            }),
+            Method::Rays => pass.views().par_iter().for_each(|view| {
+                let camera = Camera::new(view, footprint);
+                let beyond = rays::BEYOND_SAMPLE;
+                rays::seen_by_view(scene, index, surface, &camera, tolerance, beyond, &pass_seen);
+            }),
+        }
+        seen = or_bits(seen, pass_seen.into_samples());
     }
     Ok(Coverage::from_bits(surface, method, views, seen))
 }
@@ -340,9 +315,9 @@ mod tests {
     use crate::CoverageParams;
     use crate::testing::{each_view, with_small_passes};
 
-    /// What a worker carries from view to view (the samples it saw, the clusters it has seen all of)
-    /// changes nothing: by either method, on every 6th view of the small phantom's passes, the coverage
-    /// equals the union of each view measured on its own.
+    /// What the views measured before another carry over to it (the samples they saw, the clusters they
+    /// have seen all of), on whichever thread, changes nothing: by either method, on every 6th view of the
+    /// small phantom's passes, the coverage equals the union of each view measured on its own.
     #[test]
     fn a_worker_s_history_decides_nothing() {
         let params = CoverageParams::default();
@@ -352,14 +327,14 @@ mod tests {
                 let measured = measure_coverage(surface, passes, method).unwrap();
                 let mut alone = vec![0u64; words];
                 each_view(surface, passes, &params, |_, pass, index, camera| {
-                    let mut seen = WorkerSeen::new(surface);
+                    let seen = Seen::new(surface);
                     let (scene, tolerance) = (pass.scene(), params.occlusion_tolerance_mm);
                     if method == Method::IdBuffer {
                         let scratch = &mut idbuffer::Scratch::new();
-                        idbuffer::seen_by_view(scene, index, surface, camera, tolerance, scratch, &mut seen);
+                        idbuffer::seen_by_view(scene, index, surface, camera, tolerance, scratch, &seen);
                     } else {
                         let beyond = rays::BEYOND_SAMPLE;
-                        rays::seen_by_view(scene, index, surface, camera, tolerance, beyond, &mut seen);
+                        rays::seen_by_view(scene, index, surface, camera, tolerance, beyond, &seen);
                     }
                     alone = or_bits(std::mem::take(&mut alone), seen.into_samples());
                 });

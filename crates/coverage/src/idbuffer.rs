@@ -8,7 +8,7 @@ use glam::DVec3;
 use crate::Surface;
 use crate::camera::{Camera, Pixel};
 use crate::pass::PassIndex;
-use crate::scan::{self, Resolved, WorkerSeen};
+use crate::scan::{self, Resolved, Seen};
 
 /// Per-worker scratch, reused from view to view: a view's candidate samples, how far along its ray each
 /// pixel must be cast, and its ID buffer at those pixels.
@@ -25,7 +25,7 @@ impl Scratch {
     }
 }
 
-/// Marks in `seen` (the worker's seen samples) the samples `camera`'s view sees by its ID buffer: those
+/// Marks in `seen` (what the pass's views have seen) the samples `camera`'s view sees by its ID buffer: those
 /// that pass [`Camera::resolve`] and whose pixel [`shows`] them.
 ///
 /// The buffer is cast only at the pixels such samples project into, and only as far along each ray as
@@ -33,7 +33,7 @@ impl Scratch {
 /// gives there, when it is that near); a pixel that meets nothing so near is cast in full
 /// ([`cast_pixel`]). So every decision is the one the full buffer gives: no other pixel, and no farther
 /// hit, can change one. A view down the colon has most of its pixels on surface the views before it
-/// already saw, so this casts a few of its rays. Samples already set are not looked at again: a worker
+/// already saw, so this casts a few of its rays. Samples already set are not looked at again: a thread
 /// runs its views in camera order, and each sees mostly what the one before saw.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
@@ -42,7 +42,7 @@ pub(crate) fn seen_by_view(
     camera: &Camera,
     tolerance_mm: f64,
     scratch: &mut Scratch,
-    seen: &mut WorkerSeen,
+    seen: &Seen,
 ) {
     let view = camera.view();
     gather(index, surface, camera, tolerance_mm, seen, scratch);
@@ -67,7 +67,7 @@ fn gather(
     surface: &Surface<'_>,
     camera: &Camera,
     tolerance_mm: f64,
-    seen: &mut WorkerSeen,
+    seen: &Seen,
     scratch: &mut Scratch,
 ) {
     let view = camera.view();
@@ -172,13 +172,13 @@ mod tests {
         let mut scratch = Scratch::new();
         each_view(surface, passes, params, |i, pass, index, camera| {
             let (scene, view) = (pass.scene(), camera.view());
-            let mut limited = WorkerSeen::new(surface);
-            seen_by_view(scene, index, surface, camera, tolerance, &mut scratch, &mut limited);
+            let limited = Seen::new(surface);
+            seen_by_view(scene, index, surface, camera, tolerance, &mut scratch, &limited);
             let limited = limited.into_samples();
             // The same candidates decided on the full buffer.
             let full = cast(scene, view);
-            let (mut scan, mut by_full) = (WorkerSeen::new(surface), Vec::new());
-            scan::for_each_resolved(index, surface, camera, &mut scan, |r| {
+            let (scan, mut by_full) = (Seen::new(surface), Vec::new());
+            scan::for_each_resolved(index, surface, camera, &scan, |r| {
                 let shown = full.hit(r.pixel.0, r.pixel.1).map(|h| (h.triangle, h.depth_mm));
                 let (p, normal) = (r.position(surface), r.normal(index));
                 let sight = Sight::of(camera, r.pixel, p, normal);

@@ -7,16 +7,16 @@ use glam::DVec3;
 use crate::Surface;
 use crate::camera::Camera;
 use crate::pass::PassIndex;
-use crate::scan::{WorkerSeen, for_each_resolved};
+use crate::scan::{Seen, for_each_resolved};
 
 /// How far past a sample, relative to its distance, its occlusion ray looks.
 pub(crate) const BEYOND_SAMPLE: f64 = 1e-4;
 
-/// Marks in `seen` (the worker's seen samples) the samples the camera sees: each sample of the pass that
+/// Marks in `seen` (what the pass's views have seen) the samples the camera sees: each sample of the pass that
 /// the shared scan finds resolved ([`for_each_resolved`]) is kept when nothing on its line of sight
 /// stands more than `tolerance_mm` in front of its triangle's plane. The occlusion rays look `beyond` (relative to the
 /// sample's distance; [`BEYOND_SAMPLE`] suffices) past their samples. Samples already set cost no ray:
-/// a worker runs its views in camera order, and each sees much of what the one before saw.
+/// a thread runs its views in camera order, and each sees much of what the one before saw.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,
@@ -24,7 +24,7 @@ pub(crate) fn seen_by_view(
     camera: &Camera,
     tolerance_mm: f64,
     beyond: f64,
-    seen: &mut WorkerSeen,
+    seen: &Seen,
 ) {
     let mut sees = Vec::new();
     for_each_resolved(index, surface, camera, seen, |r| sees.push(r));
@@ -77,9 +77,9 @@ mod tests {
             let mut seen = 0;
             each_view(surface, passes, &params, |i, pass, index, camera| {
                 let by_rays = |beyond| {
-                    let mut seen = WorkerSeen::new(surface);
+                    let seen = Seen::new(surface);
                     let tolerance = params.occlusion_tolerance_mm;
-                    seen_by_view(pass.scene(), index, surface, camera, tolerance, beyond, &mut seen);
+                    seen_by_view(pass.scene(), index, surface, camera, tolerance, beyond, &seen);
                     seen.into_samples()
                 };
                 let limited = by_rays(BEYOND_SAMPLE);

@@ -1,5 +1,7 @@
-//! The scan both methods share: the samples a view resolves that its worker has not seen yet, found
-//! through the sample grid, and what a worker has seen so far (`WorkerSeen`).
+//! The scan both methods share: the samples a view resolves that no view has been seen to see yet, found
+//! through the sample grid, and what a pass's views have seen so far (`Seen`).
+
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::DVec3;
 
@@ -8,37 +10,48 @@ use crate::camera::{Camera, Pixel};
 use crate::grid::PointGrid;
 use crate::pass::{NOT_IN_PASS, PassIndex};
 
-/// What one worker has seen of a pass so far: one bit per surface sample (sample `s` in bit `s % 64` of
-/// word `s / 64`), and one per cluster of the sample grid in which it has seen every sample of the pass.
-/// Seen samples stay seen, so a done cluster stays done, and its scan can be skipped.
-pub(crate) struct WorkerSeen {
-    samples: Vec<u64>,
-    done_clusters: Vec<u64>,
+/// What the views of a pass have seen so far, shared by the threads measuring them: one bit per surface
+/// sample (sample `s` in bit `s % 64` of word `s / 64`), and one per cluster of the sample grid in which
+/// every sample of the pass is seen. Seen samples stay seen, so a done cluster stays done, and its scan can
+/// be skipped. Whatever order the threads set bits in, the bits in the end are the union of what each view
+/// sees, since a view's decision about a sample depends on no other sample: a bit set early only spares
+/// the views after it their work on that sample.
+pub(crate) struct Seen {
+    samples: Vec<AtomicU64>,
+    done_clusters: Vec<AtomicU64>,
 }
 
-impl WorkerSeen {
+impl Seen {
     /// Nothing seen yet.
     pub(crate) fn new(surface: &Surface<'_>) -> Self {
-        Self {
-            samples: vec![0; surface.sample_count().div_ceil(64)],
-            done_clusters: vec![0; surface.grid().cluster_count().div_ceil(64)],
-        }
+        let zeros = |bits: usize| (0..bits.div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
+        Self { samples: zeros(surface.sample_count()), done_clusters: zeros(surface.grid().cluster_count()) }
     }
 
     /// Whether sample `s` was seen.
     fn has(&self, s: u32) -> bool {
-        self.samples[s as usize / 64] >> (s % 64) & 1 == 1
+        is_set(&self.samples, s as usize)
     }
 
     /// Records sample `s` as seen.
-    pub(crate) fn mark(&mut self, s: u32) {
-        self.samples[s as usize / 64] |= 1 << (s % 64);
+    pub(crate) fn mark(&self, s: u32) {
+        set(&self.samples, s as usize);
     }
 
     /// The seen samples' bits.
     pub(crate) fn into_samples(self) -> Vec<u64> {
-        self.samples
+        self.samples.into_iter().map(AtomicU64::into_inner).collect()
     }
+}
+
+// Relaxed is enough: a bit read before another thread sets it only costs the reader the work the bit
+// would have spared it, and no other memory is published through the bits.
+fn is_set(bits: &[AtomicU64], i: usize) -> bool {
+    bits[i / 64].load(Ordering::Relaxed) >> (i % 64) & 1 == 1
+}
+
+fn set(bits: &[AtomicU64], i: usize) {
+    bits[i / 64].fetch_or(1 << (i % 64), Ordering::Relaxed);
 }
 
 /// A sample of a pass that a view resolves, as a scan finds it.
@@ -77,7 +90,7 @@ pub(crate) fn for_each_resolved(
     index: &PassIndex,
     surface: &Surface<'_>,
     camera: &Camera,
-    seen: &mut WorkerSeen,
+    seen: &Seen,
     mut candidate: impl FnMut(Resolved),
 ) -> usize {
     let mut read = 0;
@@ -91,7 +104,7 @@ pub(crate) fn for_each_resolved(
         }
         for cluster in grid.clusters_in(cell) {
             let k = cluster.index;
-            if seen.done_clusters[k / 64] >> (k % 64) & 1 == 1 {
+            if is_set(&seen.done_clusters, k) {
                 continue;
             }
             let Some(cone) = index.cone(k) else { continue };
@@ -116,7 +129,7 @@ pub(crate) fn for_each_resolved(
                 }
             }
             if !unseen {
-                seen.done_clusters[k / 64] |= 1 << (k % 64);
+                set(&seen.done_clusters, k);
             }
         }
     }
@@ -143,8 +156,8 @@ mod tests {
         let (mut found, mut looked_at, mut every) = (0usize, 0usize, 0usize);
         each_view(surface, passes, params, |i, _, index, camera| {
             let mut scanned = Vec::new();
-            let mut seen = WorkerSeen::new(surface);
-            looked_at += for_each_resolved(index, surface, camera, &mut seen, |r| scanned.push(r));
+            let seen = Seen::new(surface);
+            looked_at += for_each_resolved(index, surface, camera, &seen, |r| scanned.push(r));
             scanned.sort_unstable();
             let grid = surface.grid();
             let mut brute: Vec<Resolved> = (0..samples.len())
