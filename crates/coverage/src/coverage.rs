@@ -84,8 +84,7 @@ pub fn measure_coverage<'s>(
             }),
             Method::Rays => pass.views().par_iter().for_each(|view| {
                 let camera = Camera::new(view, footprint);
-                let beyond = rays::BEYOND_SAMPLE;
-                rays::seen_by_view(scene, index, surface, &camera, tolerance, beyond, &pass_seen);
+                rays::seen_by_view(scene, index, surface, &camera, tolerance, &pass_seen);
             }),
         }
         seen = or_bits(seen, pass_seen.into_samples());
@@ -333,8 +332,7 @@ mod tests {
                         let scratch = &mut idbuffer::Scratch::new();
                         idbuffer::seen_by_view(scene, index, surface, camera, tolerance, scratch, &seen);
                     } else {
-                        let beyond = rays::BEYOND_SAMPLE;
-                        rays::seen_by_view(scene, index, surface, camera, tolerance, beyond, &seen);
+                        rays::seen_by_view(scene, index, surface, camera, tolerance, &seen);
                     }
                     alone = or_bits(std::mem::take(&mut alone), seen.into_samples());
                 });

@@ -62,9 +62,10 @@
 //!   one ray per pixel its candidates fall in (rays of a tile with many go as one packet).
 //! - [`Method::Rays`] (b) scans the samples in the region the view can resolve (its pyramid, cut at the
 //!   depth beyond which nothing is resolved) and casts one occlusion ray from the camera to each that
-//!   passes 1–3, which stops just past the sample (a surface beyond it is behind the sample's plane).
-//!   Exact, and slower (a ray per sample rather than per pixel, and single rays rather than packets):
-//!   the reference (a) is checked against.
+//!   passes 1–3, only along the stretch of its line of sight that stands more than the tolerance in
+//!   front of the sample's plane, stopping at the first triangle met there. Exact, and slower (a ray per
+//!   sample rather than per pixel, and single rays rather than packets): the reference (a) is checked
+//!   against.
 //!
 //! A triangle's seen share is the share of its samples seen. Unseen patches are the triangles less than
 //! half seen, connected through shared edges; a patch's area is its triangles' unseen area. Arc positions

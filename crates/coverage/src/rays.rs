@@ -9,55 +9,49 @@ use crate::camera::Camera;
 use crate::pass::PassIndex;
 use crate::scan::{Seen, for_each_resolved};
 
-/// How far past a sample, relative to its distance, its occlusion ray looks.
-pub(crate) const BEYOND_SAMPLE: f64 = 1e-4;
-
-/// Marks in `seen` (what the pass's views have seen) the samples the camera sees: each sample of the pass that
-/// the shared scan finds resolved ([`for_each_resolved`]) is kept when nothing on its line of sight
-/// stands more than `tolerance_mm` in front of its triangle's plane. The occlusion rays look `beyond` (relative to the
-/// sample's distance; [`BEYOND_SAMPLE`] suffices) past their samples. Samples already set cost no ray:
-/// a thread runs its views in camera order, and each sees much of what the one before saw.
+/// Marks in `seen` (what the pass's views have seen) the samples the camera sees: each sample of the pass
+/// that the shared scan finds resolved ([`for_each_resolved`]) is kept when nothing on its line of sight
+/// stands more than `tolerance_mm` in front of its triangle's plane ([`unoccluded`]). Samples already set
+/// cost no ray: a thread runs its views in camera order, and each sees much of what the one before saw.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,
     surface: &Surface<'_>,
     camera: &Camera,
     tolerance_mm: f64,
-    beyond: f64,
     seen: &Seen,
 ) {
     let mut sees = Vec::new();
     for_each_resolved(index, surface, camera, seen, |r| sees.push(r));
     for r in sees {
         let (p, normal) = (r.position(surface), r.normal(index));
-        if unoccluded(scene, camera.position(), p, normal, tolerance_mm, beyond) {
+        if unoccluded(scene, camera.position(), p, normal, tolerance_mm) {
             seen.mark(r.sample);
         }
     }
 }
 
-/// Whether the first surface met from the camera towards `p` (unit normal `normal`) stands no more than
-/// `tolerance_mm` in front of `p`'s plane. Points on the segment stand the farther in front the nearer they
-/// are to the camera, so the first hit decides for the whole line of sight. Cast from the camera, so the
-/// ray never starts on the surface it asks about.
-///
-/// The ray stops a relative `beyond` past `p`: a surface farther lies behind `p`'s plane (by at least
-/// `beyond` times the camera's height above that plane, far above rounding for [`BEYOND_SAMPLE`]), so it
-/// would not hide `p` either.
-fn unoccluded(
-    scene: &Scene<'_>,
-    camera: DVec3,
-    p: DVec3,
-    normal: DVec3,
-    tolerance_mm: f64,
-    beyond: f64,
-) -> bool {
+/// Whether nothing on the line of sight from the camera to `p` (unit normal `normal`) stands more than
+/// `tolerance_mm` in front of `p`'s plane. A point of the segment stands the farther in front the nearer
+/// it is to the camera (when the camera is in front of the plane, as for every resolved sample), so those
+/// that stand more than the tolerance in front are exactly the first stretch of it, up to
+/// [`occluding_stretch_mm`]: an occlusion query along that stretch, which stops at the first triangle it
+/// meets, decides. Cast from the camera, so the ray never starts on the surface it asks about.
+fn unoccluded(scene: &Scene<'_>, camera: DVec3, p: DVec3, normal: DVec3, tolerance_mm: f64) -> bool {
     let towards = p - camera;
-    let reach = towards.length() * (1.0 + beyond);
-    scene.first_hit_within(camera, towards, reach).is_none_or(|hit| {
-        let first = camera + towards.normalize() * f64::from(hit.depth_mm);
-        normal.dot(first - p) <= tolerance_mm
-    })
+    !scene.occluded(camera, towards, occluding_stretch_mm(camera, p, normal, tolerance_mm))
+}
+
+/// How far from the camera, along its line of sight to `p`, reach the points standing more than
+/// `tolerance_mm` in front of `p`'s plane: the height above the plane falls linearly from the camera's to
+/// 0 at `p`, so at distance d of the sight's length L it is height · (1 − d / L). 0 when the camera stands
+/// no more than the tolerance in front of the plane (or behind it): then no point of the segment does.
+fn occluding_stretch_mm(camera: DVec3, p: DVec3, normal: DVec3, tolerance_mm: f64) -> f64 {
+    let height = normal.dot(camera - p);
+    if height <= tolerance_mm {
+        return 0.0;
+    }
+    camera.distance(p) * (1.0 - tolerance_mm / height)
 }
 
 #[cfg(test)]
@@ -67,26 +61,38 @@ mod tests {
     use crate::CoverageParams;
     use crate::testing::{each_view, with_small_passes};
 
-    /// Stopping the occlusion rays just past their samples decides nothing: on every 24th view of the
-    /// small phantom's fly-through (whole surface) and fly-over (each half), every view sees exactly the
-    /// same samples as with unlimited rays.
+    /// The occlusion query along the occluding stretch decides as the first hit on the whole line of sight
+    /// does (the plain statement of the rule): on every 24th view of the small phantom's fly-through (whole
+    /// surface) and fly-over (each half), every view sees exactly the same samples.
     #[test]
-    fn occlusion_rays_stopped_past_their_samples_decide_as_unlimited_ones() {
+    fn the_occluding_stretch_decides_as_the_first_hit() {
         let params = CoverageParams::default();
+        let tolerance = params.occlusion_tolerance_mm;
         with_small_passes(24, &params, |surface, passes| {
-            let mut seen = 0;
+            let (mut seen, mut hidden) = (0, 0);
             each_view(surface, passes, &params, |i, pass, index, camera| {
-                let by_rays = |beyond| {
-                    let seen = Seen::new(surface);
-                    let tolerance = params.occlusion_tolerance_mm;
-                    seen_by_view(pass.scene(), index, surface, camera, tolerance, beyond, &seen);
-                    seen.into_samples()
-                };
-                let limited = by_rays(BEYOND_SAMPLE);
-                assert_eq!(limited, by_rays(f64::INFINITY), "pass {i}, view {:?}", camera.view());
-                seen += limited.iter().map(|w| w.count_ones()).sum::<u32>();
+                let by_stretch = Seen::new(surface);
+                seen_by_view(pass.scene(), index, surface, camera, tolerance, &by_stretch);
+                let (by_first_hit, mut resolved) = (Seen::new(surface), Vec::new());
+                for_each_resolved(index, surface, camera, &by_first_hit, |r| resolved.push(r));
+                let o = camera.position();
+                for r in &resolved {
+                    let (p, normal) = (r.position(surface), r.normal(index));
+                    let shown = pass.scene().first_hit(o, p - o).is_none_or(|hit| {
+                        let first = o + (p - o).normalize() * f64::from(hit.depth_mm);
+                        normal.dot(first - p) <= tolerance
+                    });
+                    if shown {
+                        by_first_hit.mark(r.sample);
+                    }
+                }
+                let (a, b) = (by_stretch.into_samples(), by_first_hit.into_samples());
+                assert_eq!(a, b, "pass {i}, view {:?}", camera.view());
+                let count = a.iter().map(|w| w.count_ones()).sum::<u32>();
+                (seen, hidden) = (seen + count, hidden + resolved.len() - count as usize);
             });
-            assert!(seen > 5_000, "{seen} samples seen");
+            eprintln!("{seen} samples seen, {hidden} hidden");
+            assert!(seen > 5_000 && hidden > 1_000, "{seen} samples seen, {hidden} hidden");
         });
     }
 }
