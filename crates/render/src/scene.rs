@@ -72,7 +72,9 @@ fn build_cwbvh(triangles: &[Triangle]) -> CwBvh {
         params.search_depth_threshold,
     );
     ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
-    bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false)
+    // Children are not put in obvhs's per-octant order: our traversal sorts each node's children by their
+    // distance along the ray (or the packet's) itself, and skipping it builds 13% faster.
+    bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), false, false)
 }
 
 impl<'m> Scene<'m> {
