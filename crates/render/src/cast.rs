@@ -209,33 +209,54 @@ fn cast_wanted_with(
     for y0 in (0..height).step_by(TILE as usize) {
         for x0 in (0..width).step_by(TILE as usize) {
             let (tw, th) = (TILE.min(width - x0), TILE.min(height - y0));
-            let asked = || {
-                (y0..y0 + th)
-                    .flat_map(move |y| (x0..x0 + tw).map(move |x| (x, y)))
-                    .filter(|&(x, y)| limit(x, y) > 0.0)
-            };
-            let count = asked().count() as u32;
-            if count >= PACKET_FROM {
+            let Some(asked) = asked_in(limits, width, (x0, y0), (tw, th)) else { continue };
+            let (lo, hi) = (asked.lo, asked.hi);
+            if asked.count >= PACKET_FROM {
                 // The packet spans only the asked pixels' box within the tile: its frustum is the tighter.
-                let (lo, hi) = asked().fold(((x0 + tw, y0 + th), (x0, y0)), |(lo, hi), (x, y)| {
-                    ((lo.0.min(x), lo.1.min(y)), (hi.0.max(x), hi.1.max(y)))
-                });
                 let mut packet = Packet::new(&rays, lo.0, lo.1, hi.0 - lo.0 + 1, hi.1 - lo.1 + 1);
                 packet.limit_rays(limit);
                 scene.trace_packet(&mut packet, stack);
                 for (x, y, slot, t, direction) in packet.results().filter(|r| r.2 != NO_SLOT) {
                     ids.set(at(x, y), scene.hit(slot, t, direction));
                 }
-            } else if count > 0 {
-                for (x, y) in asked() {
+            } else {
+                for (x, y) in (lo.1..=hi.1).flat_map(|y| (lo.0..=hi.0).map(move |x| (x, y))) {
+                    let reach = limit(x, y);
+                    if reach == 0.0 {
+                        continue;
+                    }
                     let direction = view.ray_direction(x, y);
-                    if let Some(hit) = scene.first_hit_unit(view.position(), direction, limit(x, y), stack) {
+                    if let Some(hit) = scene.first_hit_unit(view.position(), direction, reach, stack) {
                         ids.set(at(x, y), hit);
                     }
                 }
             }
         }
     }
+}
+
+/// The pixels of a tile that are asked about (their limit above 0): how many, and their box.
+struct Asked {
+    count: u32,
+    lo: (u32, u32),
+    hi: (u32, u32),
+}
+
+/// The asked pixels of the tile at `origin` of size `size` in a `width`-wide image's `limits`, `None` when
+/// there are none. One pass over the tile's rows, which are contiguous in `limits`.
+fn asked_in(limits: &[f32], width: u32, origin: (u32, u32), size: (u32, u32)) -> Option<Asked> {
+    let (x0, y0) = origin;
+    let mut asked = Asked { count: 0, lo: (u32::MAX, u32::MAX), hi: (0, 0) };
+    for y in y0..y0 + size.1 {
+        let start = y as usize * width as usize + x0 as usize;
+        // `> 0` is false for NaN: not asked, as in `cast_wanted`.
+        for (x, _) in (x0..).zip(&limits[start..start + size.0 as usize]).filter(|&(_, &l)| l > 0.0) {
+            asked.count += 1;
+            asked.lo = (asked.lo.0.min(x), asked.lo.1.min(y));
+            asked.hi = (asked.hi.0.max(x), asked.hi.1.max(y));
+        }
+    }
+    (asked.count > 0).then_some(asked)
 }
 
 /// [`cast`] with every ray stopped at the far plane `far_mm` (≥ 0, possibly infinite) along `look`.
