@@ -74,15 +74,20 @@ pub fn measure_coverage<'s>(
     for (pass, index) in passes.iter().zip(&indexes) {
         let scene = pass.scene();
         // The threads share what the pass's views have seen (see `Seen`): rayon hands each a run of
-        // consecutive views, taken in order, so by either method each view skips the samples the views
-        // before it saw, on any thread, and the grid's clusters they have seen all of.
+        // consecutive views, so by either method each view skips the samples the views measured before
+        // it saw, on any thread, and the grid's clusters they have seen all of. The views are taken last
+        // first: a camera flying forward looks ahead at surface that the views after it come nearer to,
+        // so a sample is met first from near, where it is most often seen, and the farther views skip
+        // it instead of finding it hidden again and again (the antegrade fly-through of the clinical
+        // phantom: 30 % less time). For a camera flying sideways (the fly-over) the order is immaterial.
         let pass_seen = Seen::new(surface);
+        let views = pass.views().par_iter().rev();
         match method {
-            Method::IdBuffer => pass.views().par_iter().for_each_init(Scratch::new, |scratch, view| {
+            Method::IdBuffer => views.for_each_init(Scratch::new, |scratch, view| {
                 let camera = Camera::new(view, footprint);
                 idbuffer::seen_by_view(scene, index, surface, &camera, tolerance, scratch, &pass_seen);
             }),
-            Method::Rays => pass.views().par_iter().for_each(|view| {
+            Method::Rays => views.for_each(|view| {
                 let camera = Camera::new(view, footprint);
                 rays::seen_by_view(scene, index, surface, &camera, tolerance, &pass_seen);
             }),

@@ -32,9 +32,9 @@ impl Scratch {
 /// [`decisive_mm`] says can matter for them ([`cast_wanted`]: bit for bit what [`flyover_render::cast`]
 /// gives there, when it is that near); a pixel that meets nothing so near is cast in full
 /// ([`cast_pixel`]). So every decision is the one the full buffer gives: no other pixel, and no farther
-/// hit, can change one. A view down the colon has most of its pixels on surface the views before it
-/// already saw, so this casts a few of its rays. Samples already set are not looked at again: a thread
-/// runs its views in camera order, and each sees mostly what the one before saw.
+/// hit, can change one. A view down the colon has most of its pixels on surface the views measured
+/// before it already saw, so this casts a few of its rays. Samples already set are not looked at again:
+/// a thread runs its views one after the other, and each sees mostly what the one before saw.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,

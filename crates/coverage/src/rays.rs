@@ -12,7 +12,7 @@ use crate::scan::{Seen, for_each_resolved};
 /// Marks in `seen` (what the pass's views have seen) the samples the camera sees: each sample of the pass
 /// that the shared scan finds resolved ([`for_each_resolved`]) is kept when nothing on its line of sight
 /// stands more than `tolerance_mm` in front of its triangle's plane ([`unoccluded`]). Samples already set
-/// cost no ray: a thread runs its views in camera order, and each sees much of what the one before saw.
+/// cost no ray: a thread runs its views one after the other, and each sees much of what the one before saw.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,
