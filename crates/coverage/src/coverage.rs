@@ -11,6 +11,7 @@ use crate::patches::{Patch, find_patches};
 use crate::rays;
 use crate::scan::Seen;
 use crate::{CoverageError, Pass, Surface};
+use flyover_render::View;
 
 /// How "seen" is decided; both apply the same criterion (see the crate documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
@@ -74,27 +75,44 @@ pub fn measure_coverage<'s>(
     for (pass, index) in passes.iter().zip(&indexes) {
         let scene = pass.scene();
         // The threads share what the pass's views have seen (see `Seen`): rayon hands each a run of
-        // consecutive views, so by either method each view skips the samples the views measured before
-        // it saw, on any thread, and the grid's clusters they have seen all of. The views are taken last
-        // first: a camera flying forward looks ahead at surface that the views after it come nearer to,
-        // so a sample is met first from near, where it is most often seen, and the farther views skip
-        // it instead of finding it hidden again and again (the antegrade fly-through of the clinical
-        // phantom: 30 % less time). For a camera flying sideways (the fly-over) the order is immaterial.
+        // consecutive views of a round, so by either method each view skips the samples the views measured
+        // before it saw, on any thread, and the grid's clusters they have seen all of. See `rounds` for
+        // the order, which decides how much there is to skip.
         let pass_seen = Seen::new(surface);
-        let views = pass.views().par_iter().rev();
-        match method {
-            Method::IdBuffer => views.for_each_init(Scratch::new, |scratch, view| {
-                let camera = Camera::new(view, footprint);
-                idbuffer::seen_by_view(scene, index, surface, &camera, tolerance, scratch, &pass_seen);
-            }),
-            Method::Rays => views.for_each(|view| {
-                let camera = Camera::new(view, footprint);
-                rays::seen_by_view(scene, index, surface, &camera, tolerance, &pass_seen);
-            }),
+        for round in rounds(pass.views()) {
+            let views = round.par_iter().rev();
+            match method {
+                Method::IdBuffer => views.for_each_init(Scratch::new, |scratch, view| {
+                    let camera = Camera::new(view, footprint);
+                    idbuffer::seen_by_view(scene, index, surface, &camera, tolerance, scratch, &pass_seen);
+                }),
+                Method::Rays => views.for_each(|view| {
+                    let camera = Camera::new(view, footprint);
+                    rays::seen_by_view(scene, index, surface, &camera, tolerance, &pass_seen);
+                }),
+            }
         }
         seen = or_bits(seen, pass_seen.into_samples());
     }
     Ok(Coverage::from_bits(surface, method, views, seen))
+}
+
+/// Of a pass's views, every this many go in its first round ([`rounds`]).
+const FIRST_ROUND_STRIDE: usize = 8;
+
+/// A pass's views in the two rounds they are measured in, each round taken last first: every
+/// [`FIRST_ROUND_STRIDE`]-th view, then the others. Both orders serve one end, that a sample be met first
+/// by a view likely to see it, so that the views after it skip it instead of finding it hidden, or too
+/// oblique, again and again (the bits come out the same in any order). A fly-over camera sees the
+/// surface best from overhead: the first round's views, sparse but still overlapping, see most of it so
+/// before the views between them look at it from the side. A fly-through camera flying forward looks
+/// ahead at surface the views after it come nearer to: last first, a sample is met first from near.
+/// On the clinical phantom, against one round in flight order: the fly-over takes about half the time and
+/// the antegrade fly-through about 45 % less.
+fn rounds(views: &[View]) -> [Vec<&View>; 2] {
+    let (first, second): (Vec<_>, Vec<_>) =
+        views.iter().enumerate().partition(|&(i, _)| i % FIRST_ROUND_STRIDE == 0);
+    [first, second].map(|round| round.into_iter().map(|(_, view)| view).collect())
 }
 
 impl<'s> Coverage<'s> {
