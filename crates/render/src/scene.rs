@@ -57,13 +57,17 @@ impl std::fmt::Debug for Scene<'_> {
     }
 }
 
-/// obvhs's `build_cwbvh_from_tris` with `medium_build` parameters, step by step, without its debug-build
+/// obvhs's `build_cwbvh_from_tris` with `very_fast_build` parameters, step by step, without its debug-build
 /// validation: that asserts the tree is shallower than obvhs's own 32-entry traversal stack, which the
 /// regular staircase surface of a straight, axis-aligned tube exceeds (`tests/degenerate.rs` in the
 /// pipeline), while our traversal keeps its stack in a `Vec` and takes any depth. No spatial splits:
 /// every triangle sits in exactly one leaf, so slot → id is a plain lookup.
+///
+/// `very_fast_build` (the shortest PLOC search, a 1 % reinsertion batch) rather than `medium_build`:
+/// on the clinical surface it builds in 0.56 s instead of 0.76 s, and the coverage stage's packets and
+/// the bench's primary rays cost no more on its tree (marching-cubes triangles are small and even).
 fn build_cwbvh(triangles: &[Triangle]) -> CwBvh {
-    let params = BvhBuildParams::medium_build();
+    let params = BvhBuildParams::very_fast_build();
     let mut bvh2 = PlocBuilder::with_capacity(triangles.len()).build(
         params.ploc_search_distance,
         triangles,
@@ -78,7 +82,7 @@ fn build_cwbvh(triangles: &[Triangle]) -> CwBvh {
 }
 
 impl<'m> Scene<'m> {
-    /// Builds the BVH of `mesh`: obvhs's PLOC builder with reinsertion (`medium_build`), collapsed to an
+    /// Builds the BVH of `mesh`: obvhs's PLOC builder with reinsertion (`very_fast_build`), collapsed to an
     /// 8-wide compressed BVH with up to three triangles a leaf. Deterministic: the same mesh gives the same
     /// hierarchy.
     pub fn new(mesh: &'m SurfaceMesh) -> Result<Self, RenderError> {
