@@ -181,6 +181,12 @@ impl PointGrid {
         self.cluster_end.len()
     }
 
+    /// Whether cell `(i, j, k)` holds no point.
+    pub(crate) fn is_empty(&self, cell: [usize; 3]) -> bool {
+        let c = self.flat(cell);
+        self.cluster_start[c] == self.cluster_start[c + 1]
+    }
+
     /// The clusters of one cell.
     pub(crate) fn clusters_in(&self, cell: [usize; 3]) -> impl Iterator<Item = Cluster<'_>> + '_ {
         let c = self.flat(cell);

@@ -98,8 +98,9 @@ pub(crate) fn for_each_resolved(
     let reach = camera.reach();
     let (lo, hi) = reach.bounds();
     for cell in PointGrid::cells(grid.cells_overlapping(lo, hi)) {
+        // Most cells of a view's box are off the surface: the emptiness test is the cheaper one.
         let (cell_lo, cell_hi) = grid.cell_box(cell);
-        if !reach.may_hold(cell_lo, cell_hi) {
+        if grid.is_empty(cell) || !reach.may_hold(cell_lo, cell_hi) {
             continue;
         }
         for cluster in grid.clusters_in(cell) {
