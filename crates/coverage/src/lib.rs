@@ -50,7 +50,7 @@
 //!   front of `p`'s plane (its own triangle, the surface around it, or nothing), and lies about as far
 //!   from `p` as that ray meets `p`'s plane. It differs from (b) only where a pixel straddles a
 //!   silhouette, by less than a pixel on either side. The buffer is cast only at the pixels the view's
-//!   candidates (the samples passing 1–3 that no earlier view of the same worker saw) project into, and
+//!   candidates (the samples passing 1–3 that no view measured before it saw) project into, and
 //!   each such ray only as far as a hit could still decide one of them
 //!   ([`flyover_render::cast_wanted`]; a ray that meets nothing so near is cast again in full): no other
 //!   pixel and no farther hit can change a decision, so every decision is the one the full buffer gives
@@ -59,7 +59,10 @@
 //!   region the view can resolve that it might resolve (they are scanned by clusters, patches of up to 32
 //!   samples, and a cluster whose box and cone of normals rule out any resolved sample is passed over,
 //!   which cuts the samples a view of the clinical phantom's fly-through looks at by about 60 %), plus
-//!   one ray per pixel its candidates fall in (rays of a tile with many go as one packet).
+//!   one ray per pixel its candidates fall in (rays of a tile with many go as one packet). The order the
+//!   views are measured in decides how many candidates there are, not what is seen: every 8th view
+//!   first, then the others, each round last first, so that a sample is met first by a view likely to
+//!   see it — from overhead in a fly-over, from near in a fly-through — and the views after it skip it.
 //! - [`Method::Rays`] (b) scans the samples in the region the view can resolve (its pyramid, cut at the
 //!   depth beyond which nothing is resolved) and casts one occlusion ray from the camera to each that
 //!   passes 1–3, only along the stretch of its line of sight that stands more than the tolerance in
