@@ -3,8 +3,9 @@
 
 use flyover_centerline::Centerline;
 use flyover_rings::Rings;
-use flyover_split::Halves;
+use flyover_split::{Half, Halves};
 use glam::DVec3;
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::camera::check_fov;
@@ -331,22 +332,37 @@ fn check_rings(centerline: &Centerline, halves: &Halves, rings: &Rings) -> Resul
 /// Per centerline point, the least elevation at which both halves' views span their cross-sections there:
 /// over the corners `v` of every half triangle the rings assign to the point, `|r · n| / tan(θ/2) − r · look`
 /// with `r = v − p` (0 where no triangle is assigned).
+///
+/// Each half's triangles in parallel, each task keeping its own maxima: a maximum is the same in any
+/// grouping.
 fn half_span_need(centerline: &Centerline, halves: &Halves, rings: &Rings, per_radius: f64) -> Vec<f64> {
     let points = centerline.points();
-    let mut need = vec![0.0_f64; points.len()];
-    for (half, sign) in halves.halves().iter().zip([1.0, -1.0]) {
+    let zeros = || vec![0.0_f64; points.len()];
+    let of_half = |half: &Half, sign: f64| {
         let mesh = half.mesh();
-        for (k, &source) in half.source_triangles().iter().enumerate() {
-            let i = rings.points()[source as usize] as usize;
-            let (p, t, n) = (points[i].position_mm, points[i].tangent, halves.normals()[i]);
-            let look = sign * t.cross(n);
-            for v in mesh.corners(k) {
-                let r = v - p;
-                need[i] = need[i].max(r.dot(n).abs() * per_radius - r.dot(look));
-            }
-        }
-    }
-    need
+        let sources = half.source_triangles();
+        (0..sources.len())
+            .into_par_iter()
+            .fold(zeros, |mut need, k| {
+                let i = rings.points()[sources[k] as usize] as usize;
+                let (p, t, n) = (points[i].position_mm, points[i].tangent, halves.normals()[i]);
+                let look = sign * t.cross(n);
+                for v in mesh.corners(k) {
+                    let r = v - p;
+                    need[i] = need[i].max(r.dot(n).abs() * per_radius - r.dot(look));
+                }
+                need
+            })
+            .reduce(zeros, larger_of)
+    };
+    let [one, two] = halves.halves();
+    larger_of(of_half(one, 1.0), of_half(two, -1.0))
+}
+
+/// Element by element, the larger of `a` and `b`.
+fn larger_of(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
+    a.iter_mut().zip(b).for_each(|(x, y)| *x = x.max(y));
+    a
 }
 
 /// The largest of `values` within `reach_mm` of arc length of each point.
