@@ -31,9 +31,8 @@ pub(crate) struct PointGrid {
     cluster_start: Vec<u32>,
     /// Cluster `k`'s points are `ids[cluster_end[k - 1] .. cluster_end[k]]` (from 0 for the first).
     cluster_end: Vec<u32>,
-    /// Cluster `k`'s bounding box, `(lo, hi)`, and the ball around it, `(centre, radius)`.
+    /// Cluster `k`'s bounding box, `(lo, hi)`.
     cluster_box: Vec<(DVec3, DVec3)>,
-    cluster_ball: Vec<(DVec3, f64)>,
 }
 
 /// A cluster of a [`PointGrid`]: its number, its points and their positions, and their bounding box.
@@ -45,8 +44,13 @@ pub(crate) struct Cluster<'g> {
     pub(crate) positions: &'g [DVec3],
     pub(crate) lo: DVec3,
     pub(crate) hi: DVec3,
-    /// The ball around the box: its centre and half its diagonal.
-    pub(crate) ball: (DVec3, f64),
+}
+
+impl Cluster<'_> {
+    /// The ball around its box: the box's centre and half its diagonal.
+    pub(crate) fn ball(&self) -> (DVec3, f64) {
+        ((self.lo + self.hi) * 0.5, (self.hi - self.lo).length() * 0.5)
+    }
 }
 
 /// An inclusive range of cells along each axis.
@@ -77,7 +81,6 @@ impl PointGrid {
             cluster_start: Vec::new(),
             cluster_end: Vec::new(),
             cluster_box: Vec::new(),
-            cluster_ball: Vec::new(),
         };
         let cell_of: Vec<usize> = points.iter().map(|&p| grid.flat(grid.cell_of(p))).collect();
         let mut start = vec![0u32; dims.iter().product::<usize>() + 1];
@@ -125,7 +128,6 @@ impl PointGrid {
                     .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
                 self.cluster_end.push(to as u32);
                 self.cluster_box.push(bounds);
-                self.cluster_ball.push(((bounds.0 + bounds.1) * 0.5, (bounds.1 - bounds.0).length() * 0.5));
             }
             cluster_start.push(self.cluster_end.len() as u32);
         }
@@ -199,7 +201,7 @@ impl PointGrid {
         let range = first..self.cluster_end[k] as usize;
         let (lo, hi) = self.cluster_box[k];
         let (ids, positions) = (&self.ids[range.clone()], &self.positions[range]);
-        Cluster { index: k, first, ids, positions, lo, hi, ball: self.cluster_ball[k] }
+        Cluster { index: k, first, ids, positions, lo, hi }
     }
 
     /// Where the points of `cell` lie in `ids`.

@@ -118,12 +118,12 @@ impl Sight {
 }
 
 /// Whether a pixel showing `shown` (the triangle and depth its ray hits first, `None` for nothing) shows
-/// the point `p` of triangle `t` (unit normal `normal`) it is the `sight` of: it shows `t` itself; or nothing at all (`p`
-/// is on the mesh's outline); or the surface around `p` with nothing standing in front — a hit no more
-/// than `tolerance_mm` in front of `t`'s plane, and about as far from `p` as the pixel's ray meets that
-/// plane (twice as far, plus the tolerance, for the surface's curvature). The distance test rejects a
-/// pixel whose ray slips past an occluder's edge and lands on some far surface — even one in `t`'s plane
-/// — while `p`'s own line of sight is blocked.
+/// the point `p` of triangle `t` (unit normal `normal`) it is the `sight` of: it shows `t` itself; or
+/// nothing at all (`p` is on the mesh's outline); or the surface around `p` with nothing standing in
+/// front — a hit no more than `tolerance_mm` in front of `t`'s plane, and about as far from `p` as the
+/// pixel's ray meets that plane (twice as far, plus the tolerance, for the surface's curvature). The
+/// distance test rejects a pixel whose ray slips past an occluder's edge and lands on some far surface —
+/// even one in `t`'s plane — while `p`'s own line of sight is blocked.
 fn shows(
     shown: Option<(u32, f32)>,
     camera: &Camera,
@@ -177,19 +177,16 @@ mod tests {
             let limited = limited.into_samples();
             // The same candidates decided on the full buffer.
             let full = cast(scene, view);
-            let (scan, mut by_full) = (Seen::new(surface), Vec::new());
-            scan::for_each_resolved(index, surface, camera, &scan, |r| {
+            let by_full = Seen::new(surface);
+            scan::for_each_resolved(index, surface, camera, &by_full, |r| {
                 let shown = full.hit(r.pixel.0, r.pixel.1).map(|h| (h.triangle, h.depth_mm));
                 let (p, normal) = (r.position(surface), r.normal(index));
                 let sight = Sight::of(camera, r.pixel, p, normal);
                 if shows(shown, camera, r.triangle, p, normal, &sight, tolerance) {
-                    by_full.push(r.sample);
+                    by_full.mark(r.sample);
                 }
             });
-            for s in by_full {
-                scan.mark(s);
-            }
-            assert_eq!(limited, scan.into_samples(), "pass {i}, view {view:?}");
+            assert_eq!(limited, by_full.into_samples(), "pass {i}, view {view:?}");
             seen_total += limited.iter().map(|w| w.count_ones()).sum::<u32>();
             // What the limits left out: asked pixels whose hit lies beyond their limit.
             let asked = scratch.limits.iter().enumerate().filter(|&(_, &l)| l > 0.0);

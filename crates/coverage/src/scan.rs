@@ -99,8 +99,11 @@ pub(crate) fn for_each_resolved(
     let (lo, hi) = reach.bounds();
     for cell in PointGrid::cells(grid.cells_overlapping(lo, hi)) {
         // Most cells of a view's box are off the surface: the emptiness test is the cheaper one.
+        if grid.is_empty(cell) {
+            continue;
+        }
         let (cell_lo, cell_hi) = grid.cell_box(cell);
-        if grid.is_empty(cell) || !reach.may_hold(cell_lo, cell_hi) {
+        if !reach.may_hold(cell_lo, cell_hi) {
             continue;
         }
         for cluster in grid.clusters_in(cell) {
@@ -110,7 +113,7 @@ pub(crate) fn for_each_resolved(
             }
             let Some(cone) = index.cone(k) else { continue };
             let (lo, hi) = (cluster.lo, cluster.hi);
-            if !camera.may_resolve(cluster.ball, lo, hi, cone) || !reach.may_hold(lo, hi) {
+            if !camera.may_resolve(cluster.ball(), lo, hi, cone) || !reach.may_hold(lo, hi) {
                 continue;
             }
             let mut unseen = false;
