@@ -189,8 +189,13 @@ impl<'a> Field<'a> {
             };
             let range = lo as usize..=hi as usize;
             let row = &mut flags[j * bi..][range.clone()];
+            // The first source is copied, not OR-ed in: a fresh zeroed page that is read before it is
+            // written is first mapped to the shared zero page, and the write then copies it and flushes
+            // every core's TLB, which cost more than the whole classification.
+            let mut sources = sources.map(|src| &scratch.along_i[src * bi..][range.clone()]);
+            row.copy_from_slice(sources.next().expect("a row has itself as a source"));
             for src in sources {
-                row.iter_mut().zip(&scratch.along_i[src * bi..][range.clone()]).for_each(|(f, &s)| *f |= s);
+                row.iter_mut().zip(src).for_each(|(f, &s)| *f |= s);
             }
             let hu = &self.hu[self.scan_index([lo as usize, j, k])..][..row.len()];
             for (f, &v) in row.iter_mut().zip(hu) {
