@@ -8,7 +8,7 @@ use serde::Serialize;
 use crate::field::Field;
 use crate::march::{Overflow, RawMesh, march};
 use crate::smooth::taubin;
-use crate::{SurfaceMesh, connected_pieces};
+use crate::{Pieces, SurfaceMesh, connected_pieces};
 
 /// The most triangles a mesh may have whatever `max_triangles` says: keeps vertex ids within `u32`.
 pub const HARD_TRIANGLE_LIMIT: usize = 1 << 29;
@@ -194,14 +194,7 @@ pub fn extract(scan: &Volume<i16>, lumen: &LumenMask, params: &MeshParams) -> Re
 /// Removes the pieces of `mesh` smaller than `min_mm2` (and the vertices only they used).
 fn drop_small_pieces(mesh: SurfaceMesh, min_mm2: f64) -> Result<Extraction, MeshError> {
     let pieces = connected_pieces(&mesh, |_| 0);
-    // Triangle areas in parallel, then summed per piece in triangle order: the same bits on any number
-    // of threads.
-    let triangle_area: Vec<f64> =
-        (0..mesh.triangle_count()).into_par_iter().map(|t| mesh.face_area_vector(t).length() / 2.0).collect();
-    let mut area = vec![0.0; pieces.count()];
-    for (&p, a) in pieces.piece.iter().zip(triangle_area) {
-        area[p as usize] += a;
-    }
+    let area = piece_areas(&mesh, &pieces);
     let small: Vec<bool> = area.iter().map(|&a| a < min_mm2).collect();
     if !small.contains(&true) {
         return Ok(Extraction { mesh, dropped: DroppedPieces::default() });
@@ -239,6 +232,31 @@ fn drop_small_pieces(mesh: SurfaceMesh, min_mm2: f64) -> Result<Extraction, Mesh
     Ok(Extraction { mesh: SurfaceMesh::with_adjacency(mesh, adjacency), dropped })
 }
 
+/// The area of each piece, mm². Triangles are summed in fixed blocks in parallel, each block as runs of
+/// one piece (a piece's triangles mostly follow each other), and the runs added up in block order: the
+/// same bits on any number of threads, without a per-triangle buffer.
+fn piece_areas(mesh: &SurfaceMesh, pieces: &Pieces) -> Vec<f64> {
+    const BLOCK: usize = 1 << 12;
+    let runs: Vec<Vec<(u32, f64)>> = (pieces.piece.par_chunks(BLOCK).enumerate())
+        .map(|(b, block)| {
+            let mut runs: Vec<(u32, f64)> = Vec::new();
+            for (n, &p) in block.iter().enumerate() {
+                let a = mesh.face_area_vector(b * BLOCK + n).length() / 2.0;
+                match runs.last_mut() {
+                    Some((q, sum)) if *q == p => *sum += a,
+                    _ => runs.push((p, a)),
+                }
+            }
+            runs
+        })
+        .collect();
+    let mut area = vec![0.0; pieces.count()];
+    for (p, a) in runs.into_iter().flatten() {
+        area[p as usize] += a;
+    }
+    area
+}
+
 fn check_grids(scan: &Volume<i16>, lumen: &LumenMask) -> Result<(), MeshError> {
     let mask = lumen.mask();
     if mask.dims() != scan.dims() {
@@ -251,4 +269,42 @@ fn check_grids(scan: &Volume<i16>, lumen: &LumenMask) -> Result<(), MeshError> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn piece_areas_sum_each_piece_across_blocks() {
+        // Strips of 3000 triangles sharing edges (one piece each) and lone triangles between them, so
+        // pieces run across block boundaries and runs alternate; the areas grow with the triangle index.
+        let (mut positions, mut triangles) = (Vec::new(), Vec::new());
+        let mut expected = Vec::new();
+        for piece in 0..6 {
+            let strip = piece % 2 == 0;
+            let count = if strip { 3000 } else { 1 };
+            let base = positions.len() as u32;
+            let height = 1.0 + piece as f32;
+            for n in 0..=count / 2 + 1 {
+                positions.push([n as f32, 0.0, 0.0]);
+                positions.push([n as f32, height, 0.0]);
+            }
+            let mut area = 0.0;
+            for n in 0..count as u32 {
+                let (a, b) = (base + 2 * (n / 2), base + 2 * (n / 2 + 1));
+                triangles.push(if n % 2 == 0 { [a, b, a + 1] } else { [b, b + 1, a + 1] });
+                area += f64::from(height) / 2.0;
+            }
+            expected.push(area);
+        }
+        let normals = vec![[0.0, 0.0, 1.0]; positions.len()];
+        let mesh = SurfaceMesh::new(positions, normals, triangles).expect("valid strips");
+        let pieces = connected_pieces(&mesh, |_| 0);
+        assert_eq!(pieces.count(), 6);
+        let area = piece_areas(&mesh, &pieces);
+        for (got, want) in area.iter().zip(&expected) {
+            assert!((got - want).abs() < 1e-9 * want, "{area:?} vs {expected:?}");
+        }
+    }
 }

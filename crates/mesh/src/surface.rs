@@ -51,23 +51,21 @@ impl SurfaceMesh {
         if positions.len() != normals.len() {
             return Err(MeshError::AttributeMismatch { positions: positions.len(), normals: normals.len() });
         }
-        // Checked in parallel (a million-triangle mesh is tens of ms of checks on one core); each check
-        // reports the first offender, as a serial scan would.
-        if let Some(vertex) = positions.par_iter().position_first(|p| !p.iter().all(|c| c.is_finite())) {
+        if let Some(vertex) = first_offender(&positions, |p| !p.iter().all(|c| c.is_finite())) {
             return Err(MeshError::NonFinitePosition { vertex });
         }
         let unit = |n: &[f32; 3]| {
             let len2 = n.iter().map(|c| c * c).sum::<f32>();
             len2.is_finite() && (len2.sqrt() - 1.0).abs() <= UNIT_TOLERANCE
         };
-        if let Some(vertex) = normals.par_iter().position_first(|n| !unit(n)) {
+        if let Some(vertex) = first_offender(&normals, |n| !unit(n)) {
             return Err(MeshError::BadNormal { vertex });
         }
         let vertices = positions.len();
         let bad = |t: &[u32; 3]| {
             t.iter().any(|&v| v as usize >= vertices) || t[0] == t[1] || t[1] == t[2] || t[2] == t[0]
         };
-        if let Some(triangle) = triangles.par_iter().position_first(bad) {
+        if let Some(triangle) = first_offender(&triangles, bad) {
             let t = triangles[triangle];
             if let Some(&index) = t.iter().find(|&&v| v as usize >= vertices) {
                 return Err(MeshError::IndexOutOfRange { triangle, index, vertices });
@@ -133,6 +131,15 @@ impl SurfaceMesh {
     pub fn into_parts(self) -> MeshParts {
         (self.positions, self.normals, self.triangles)
     }
+}
+
+/// The first item that is `bad`, as a serial scan would report it. Valid data is the common case, so the
+/// items are first tested in parallel blocks, each folding its verdicts without an early exit (which
+/// vectorises; rayon's `position_first` costs a few ns per item), and searched one by one only on failure.
+fn first_offender<T: Sync>(items: &[T], bad: impl Fn(&T) -> bool + Sync) -> Option<usize> {
+    const BLOCK: usize = 1 << 14;
+    let any_bad = items.par_chunks(BLOCK).any(|block| block.iter().fold(false, |found, x| found | bad(x)));
+    if any_bad { items.iter().position(bad) } else { None }
 }
 
 #[cfg(test)]

@@ -1,8 +1,6 @@
 //! Triangle adjacency across edges, and the connected pieces it defines: computed once per mesh and
 //! shared by every stage that asks "which triangles touch" (ring bands, halves, unseen patches, specks).
 
-use std::sync::atomic::{AtomicU32, Ordering};
-
 use rayon::prelude::*;
 
 use crate::SurfaceMesh;
@@ -105,37 +103,50 @@ impl Pieces {
 }
 
 /// Splits the triangles of `mesh` into pieces joined across shared edges ([`SurfaceMesh::adjacency`]),
-/// never joining triangles of different groups; `group(t)` labels triangle `t`.
+/// never joining triangles of different groups; `group(t)` labels triangle `t`. Pieces are numbered in
+/// order of their first triangle.
 ///
-/// The joins run in parallel in a lock-free union–find that always hangs the larger root under the
-/// smaller: every set's root is its lowest triangle, whatever order the joins came in, so pieces are
-/// numbered by their first triangle on any number of threads.
+/// A serial union–find that hangs the larger root under the smaller, so every set's root is its lowest
+/// triangle: on two cores it beat a lock-free parallel one (15 ms against 26 ms for 1.2 M triangles),
+/// whose compare-and-swaps cost more than the second core gained.
 pub fn connected_pieces(mesh: &SurfaceMesh, group: impl Fn(usize) -> u32 + Sync) -> Pieces {
     let adjacency = mesh.adjacency();
     let n = adjacency.len();
     let group: Vec<u32> = (0..n).into_par_iter().map(&group).collect();
-    let sets = DisjointSets::new(n);
-    (0..n).into_par_iter().for_each(|t| {
-        // Both sides of an edge join (not only the lower one): on an edge of three or more triangles only
-        // the lowest lists the next, while the others list the lowest.
-        for u in adjacency.neighbours(t) {
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    for t in 0..n {
+        // Only the lower neighbour of each pair joins: a manifold edge is listed from both sides, and on
+        // an edge of three or more triangles every one lists the lowest, which lists the next lowest.
+        for u in adjacency.neighbours(t).filter(|&u| (u as usize) < t) {
             if group[u as usize] == group[t] {
-                sets.union(t as u32, u);
+                let (a, b) = (find(&mut parent, t as u32), find(&mut parent, u));
+                parent[a.max(b) as usize] = a.min(b);
             }
         }
-    });
-    let root: Vec<u32> = (0..n as u32).into_par_iter().map(|t| sets.find(t)).collect();
-    // Roots are their sets' lowest triangles: numbering roots in order numbers pieces by first triangle.
-    let mut piece_of_root = vec![u32::MAX; n];
-    let mut groups = Vec::new();
-    for (t, &r) in root.iter().enumerate() {
-        if r as usize == t {
-            piece_of_root[t] = groups.len() as u32;
-            groups.push(group[t]);
-        }
     }
-    let piece = root.par_iter().map(|&r| piece_of_root[r as usize]).collect();
+    let mut piece = vec![0u32; n];
+    let mut groups = Vec::new();
+    for t in 0..n {
+        // A root is its set's lowest triangle, so a non-root's root was numbered before it.
+        let root = find(&mut parent, t as u32) as usize;
+        piece[t] = if root == t {
+            groups.push(group[t]);
+            (groups.len() - 1) as u32
+        } else {
+            piece[root]
+        };
+    }
     Pieces { piece, group: groups }
+}
+
+/// The root of `x`'s set, halving the path walked (every parent is at most its child).
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let grand = parent[parent[x as usize] as usize];
+        parent[x as usize] = grand;
+        x = grand;
+    }
+    x
 }
 
 /// The triangles around each vertex, in compressed rows, each row in increasing triangle order.
@@ -184,47 +195,6 @@ impl VertexTriangles {
 
     fn of(&self, v: u32) -> &[u32] {
         &self.triangles[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
-    }
-}
-
-/// Lock-free union–find: every parent is at most its child, so roots are the sets' smallest elements and
-/// no cycle can form; finds halve the paths they walk.
-struct DisjointSets {
-    parent: Vec<AtomicU32>,
-}
-
-impl DisjointSets {
-    fn new(n: usize) -> Self {
-        Self { parent: (0..n as u32).map(AtomicU32::new).collect() }
-    }
-
-    fn find(&self, mut x: u32) -> u32 {
-        loop {
-            let p = self.parent[x as usize].load(Ordering::Acquire);
-            if p == x {
-                return x;
-            }
-            let grand = self.parent[p as usize].load(Ordering::Acquire);
-            // Halving: point past the parent. Losing the race only leaves a longer path.
-            let _ = self.parent[x as usize].compare_exchange(p, grand, Ordering::AcqRel, Ordering::Relaxed);
-            x = grand;
-        }
-    }
-
-    fn union(&self, a: u32, b: u32) {
-        let (mut a, mut b) = (a, b);
-        loop {
-            (a, b) = (self.find(a), self.find(b));
-            if a == b {
-                return;
-            }
-            let (lo, hi) = (a.min(b), a.max(b));
-            // Hang `hi` under `lo` only while `hi` is still a root; else retry from the new roots.
-            if self.parent[hi as usize].compare_exchange(hi, lo, Ordering::AcqRel, Ordering::Relaxed).is_ok()
-            {
-                return;
-            }
-        }
     }
 }
 
