@@ -106,45 +106,81 @@ impl Pieces {
 /// never joining triangles of different groups; `group(t)` labels triangle `t`. Pieces are numbered in
 /// order of their first triangle.
 ///
-/// A serial union–find that hangs the larger root under the smaller, so every set's root is its lowest
-/// triangle: on two cores it beat a lock-free parallel one (15 ms against 26 ms for 1.2 M triangles),
-/// whose compare-and-swaps cost more than the second core gained.
+/// A union–find that hangs the larger root under the smaller, so every set's root is its lowest triangle
+/// whatever order the joins come in: the pieces are the same on any number of threads. Each thread joins
+/// a block of consecutive triangles within itself, writing only its block's parents (no atomics: a
+/// lock-free parallel union–find's compare-and-swaps cost more than the second core gained), and the
+/// few joins across blocks follow serially.
 pub fn connected_pieces(mesh: &SurfaceMesh, group: impl Fn(usize) -> u32 + Sync) -> Pieces {
     let adjacency = mesh.adjacency();
     let n = adjacency.len();
     let group: Vec<u32> = (0..n).into_par_iter().map(&group).collect();
+    // Only the lower neighbour of each pair joins: a manifold edge is listed from both sides, and on an
+    // edge of three or more triangles every one lists the lowest, which lists the next lowest.
+    let joins = |t: usize| {
+        let group = &group;
+        adjacency.neighbours(t).filter(move |&u| (u as usize) < t && group[u as usize] == group[t])
+    };
     let mut parent: Vec<u32> = (0..n as u32).collect();
-    for t in 0..n {
-        // Only the lower neighbour of each pair joins: a manifold edge is listed from both sides, and on
-        // an edge of three or more triangles every one lists the lowest, which lists the next lowest.
-        for u in adjacency.neighbours(t).filter(|&u| (u as usize) < t) {
-            if group[u as usize] == group[t] {
-                let (a, b) = (find(&mut parent, t as u32), find(&mut parent, u));
-                parent[a.max(b) as usize] = a.min(b);
+    let block = n.div_ceil(rayon::current_num_threads()).max(1);
+    let across: Vec<Vec<(u32, u32)>> = (parent.par_chunks_mut(block).enumerate())
+        .map(|(b, parent)| {
+            let base = b * block;
+            let mut across = Vec::new();
+            for t in base..base + parent.len() {
+                for u in joins(t) {
+                    if (u as usize) < base {
+                        across.push((t as u32, u));
+                    } else {
+                        join(parent, base, t as u32, u);
+                    }
+                }
             }
-        }
+            across
+        })
+        .collect();
+    for (t, u) in across.into_iter().flatten() {
+        join(&mut parent, 0, t, u);
     }
+    let root: Vec<u32> = (0..n as u32).into_par_iter().map(|t| root_of(&parent, t)).collect();
     let mut piece = vec![0u32; n];
     let mut groups = Vec::new();
-    for t in 0..n {
+    for (t, &r) in root.iter().enumerate() {
         // A root is its set's lowest triangle, so a non-root's root was numbered before it.
-        let root = find(&mut parent, t as u32) as usize;
-        piece[t] = if root == t {
+        piece[t] = if r as usize == t {
             groups.push(group[t]);
             (groups.len() - 1) as u32
         } else {
-            piece[root]
+            piece[r as usize]
         };
     }
     Pieces { piece, group: groups }
 }
 
-/// The root of `x`'s set, halving the path walked (every parent is at most its child).
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
-    while parent[x as usize] != x {
-        let grand = parent[parent[x as usize] as usize];
-        parent[x as usize] = grand;
+/// Joins the sets of `a` and `b` in `parent`, the parents of the elements from `base` on.
+fn join(parent: &mut [u32], base: usize, a: u32, b: u32) {
+    let (a, b) = (find(parent, base, a), find(parent, base, b));
+    parent[a.max(b) as usize - base] = a.min(b);
+}
+
+/// The root of `x`'s set, halving the path walked (every parent is at most its child, and at least `base`
+/// for the elements that `parent` holds).
+fn find(parent: &mut [u32], base: usize, mut x: u32) -> u32 {
+    loop {
+        let p = parent[x as usize - base];
+        if p == x {
+            return x;
+        }
+        let grand = parent[p as usize - base];
+        parent[x as usize - base] = grand;
         x = grand;
+    }
+}
+
+/// The root of `x`'s set, without shortening the path (the paths are short once every join is done).
+fn root_of(parent: &[u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        x = parent[x as usize];
     }
     x
 }
@@ -253,6 +289,34 @@ mod tests {
         let p = connected_pieces(&strip(), |t| u32::from(t >= 2));
         assert_eq!(p.count(), 3);
         assert_eq!(p.group, vec![0, 1, 1]);
+    }
+
+    #[test]
+    fn pieces_spread_over_every_block_come_out_whole_on_any_thread_count() {
+        // Two strips of 1000 triangles each, their triangles shuffled and interleaved (strip one at even
+        // indices), so each thread's block holds bits of both and most joins cross blocks.
+        const LEN: u32 = 1000;
+        let mut positions = Vec::new();
+        for y in [0.0, 1.0, 5.0, 6.0] {
+            positions.extend((0..=LEN / 2).map(|x| [x as f32, y, 0.0]));
+        }
+        let row = |r: u32, x: u32| r * (LEN / 2 + 1) + x;
+        let strip = |r: u32, n: u32| {
+            let (a, b) = (row(r, n / 2), row(r, n / 2 + 1));
+            let (c, d) = (row(r + 1, n / 2), row(r + 1, n / 2 + 1));
+            if n.is_multiple_of(2) { [a, b, c] } else { [b, d, c] }
+        };
+        let shuffled = |n: u32| n * 7919 % LEN;
+        let triangles = (0..LEN).flat_map(|n| [strip(0, shuffled(n)), strip(2, shuffled(n))]).collect();
+        let normals = vec![[0.0, 0.0, 1.0]; positions.len()];
+        let mesh = SurfaceMesh::new(positions, normals, triangles).unwrap();
+        let expected: Vec<u32> = (0..2 * LEN).map(|t| t % 2).collect();
+        for threads in [1, 2, 3, 8] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let p = pool.install(|| connected_pieces(&mesh, |_| 0));
+            assert_eq!(p.piece, expected, "{threads} threads");
+            assert_eq!(p.group, vec![0, 0]);
+        }
     }
 
     #[test]
