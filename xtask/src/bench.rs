@@ -135,28 +135,39 @@ pub(crate) fn run(quick: bool) -> Result<()> {
 }
 
 /// The later stages as the pipeline times them, loading the scan from disk and stopping at `report.json`
-/// (no frame images): the best of `REPEAT` whole runs.
+/// (no frame images): the best of `REPEAT` whole runs, and each stage's best time over those runs (the
+/// same rule as every other row, rather than one run's sample of each).
 fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
     let params = StageParams { render: None, ..StageParams::default() };
     let input = Input::File(volume.to_path_buf());
-    let (total_s, run) = best_of(|| run_stages(&input, &params).map_err(anyhow::Error::from));
+    // rings, split + cameras, Table 1 rows, cross-check.
+    let mut stage_s = [f64::INFINITY; 4];
+    let (total_s, run) = best_of(|| {
+        let run = run_stages(&input, &params)?;
+        let outcome = run.coverage.as_ref().context("the coverage stage ran")?;
+        let s = &run.report.stages;
+        let times = [
+            s.rings.seconds,
+            s.split.seconds + s.camera.seconds,
+            outcome.table1_rows_seconds(),
+            outcome.cross_check_seconds,
+        ];
+        stage_s.iter_mut().zip(times).for_each(|(best, t)| *best = best.min(t));
+        anyhow::Ok(run)
+    });
     let run = run?;
     let outcome = run.coverage.as_ref().context("the coverage stage ran")?;
-    let (coverage, s) = (&outcome.report, &run.report.stages);
+    let coverage = &outcome.report;
+    let [rings_s, split_s, rows_s, cross_s] = stage_s;
     let none = String::new;
     Ok(vec![
-        Row { stage: "rings", ours_s: s.rings.seconds, throughput: none(), peers: Vec::new() },
-        Row {
-            stage: "split + cameras",
-            ours_s: s.split.seconds + s.camera.seconds,
-            throughput: none(),
-            peers: Vec::new(),
-        },
+        Row { stage: "rings", ours_s: rings_s, throughput: none(), peers: Vec::new() },
+        Row { stage: "split + cameras", ours_s: split_s, throughput: none(), peers: Vec::new() },
         Row {
             stage: "coverage, all Table 1 rows",
             // The stage also cross-checks its two methods on every 10th antegrade view: a row of its
             // own, since it measures no navigation.
-            ours_s: outcome.table1_rows_seconds(),
+            ours_s: rows_s,
             throughput: format!(
                 "fly-over {:.2} %, fly-through {:.2} / {:.2} / {:.2} %",
                 coverage.flyover.both,
@@ -168,7 +179,7 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
         },
         Row {
             stage: "coverage, the methods' cross-check",
-            ours_s: outcome.cross_check_seconds,
+            ours_s: cross_s,
             throughput: format!("agree within {:.2} pp", coverage.methods_agree_pp),
             peers: Vec::new(),
         },
