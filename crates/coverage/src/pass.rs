@@ -84,7 +84,8 @@ impl PassIndex {
         let mut owner = vec![NOT_IN_PASS; samples.len()];
         match pass.to_whole {
             None => {
-                if mesh != surface.mesh() {
+                // The same mesh, as it nearly always is, needs no comparison of its megabytes of data.
+                if !std::ptr::eq(mesh, surface.mesh()) && mesh != surface.mesh() {
                     return Err(CoverageError::NotTheWholeSurface {
                         pass: index,
                         scene_triangles: mesh.triangle_count(),
