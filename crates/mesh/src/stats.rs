@@ -86,23 +86,28 @@ pub(crate) fn edge_uses(triangles: &[[u32; 3]]) -> Vec<EdgeUse> {
     uses
 }
 
-/// Computes the figures (two sorts of the edges: 0.14 s for the clinical surface's 1.21 M triangles on
-/// two cores).
+/// Computes the figures. The edges' sorts run in parallel, and the serial sums and the components beside
+/// them (they add up in triangle order, so they do not depend on the thread count).
 pub fn stats(mesh: &SurfaceMesh) -> MeshStats {
-    let uses = edge_uses(mesh.triangles());
-    let (lo, hi) = bounds(mesh);
-    let referenced = referenced_vertices(mesh);
+    let (uses, ((lo, hi), referenced, area_mm2, enclosed_volume_mm3, components)) = rayon::join(
+        || edge_uses(mesh.triangles()),
+        || {
+            let (lo, hi) = bounds(mesh);
+            let volume = enclosed_volume(mesh, (lo + hi) / 2.0);
+            ((lo, hi), referenced_vertices(mesh), area(mesh), volume, components(mesh))
+        },
+    );
     MeshStats {
         vertices: mesh.vertex_count(),
         triangles: mesh.triangle_count(),
         edges: uses.len(),
-        area_mm2: area(mesh),
-        enclosed_volume_mm3: enclosed_volume(mesh, (lo + hi) / 2.0),
+        area_mm2,
+        enclosed_volume_mm3,
         euler: referenced as i64 - uses.len() as i64 + mesh.triangle_count() as i64,
         boundary_edges: uses.iter().filter(|u| u.triangles == 1).count(),
         nonmanifold_edges: uses.iter().filter(|u| u.triangles > 2).count(),
         misoriented_edges: uses.iter().filter(|u| u.triangles == 2 && u.forward != 1).count(),
-        components: components(mesh),
+        components,
         bbox_min_mm: lo.to_array(),
         bbox_max_mm: hi.to_array(),
     }
