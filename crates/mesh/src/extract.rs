@@ -8,7 +8,8 @@ use serde::Serialize;
 use crate::field::Field;
 use crate::march::{Overflow, RawMesh, march};
 use crate::smooth::taubin;
-use crate::{Pieces, SurfaceMesh, connected_pieces};
+use crate::topology::vertex_pieces;
+use crate::{Pieces, SurfaceMesh};
 
 /// The most triangles a mesh may have whatever `max_triangles` says: keeps vertex ids within `u32`.
 pub const HARD_TRIANGLE_LIMIT: usize = 1 << 29;
@@ -159,9 +160,9 @@ pub struct DroppedPieces {
 /// its one-voxel shell, with vertices in mm (LPS) and normals and winding facing into the lumen; pieces
 /// smaller than [`MeshParams::min_piece_area_mm2`] are dropped ([`extract`] says which).
 ///
-/// The mesh is closed and manifold wherever the lumen stays off the scan's border, and carries its
-/// [`SurfaceMesh::adjacency`] (found here, part of this stage's work). Output is identical on any number
-/// of threads.
+/// The mesh is closed and manifold wherever the lumen stays off the scan's border. Its
+/// [`SurfaceMesh::adjacency`] is left for its first user to find (in the pipeline, the rings stage).
+/// Output is identical on any number of threads.
 pub fn extract_surface(
     scan: &Volume<i16>,
     lumen: &LumenMask,
@@ -192,8 +193,13 @@ pub fn extract(scan: &Volume<i16>, lumen: &LumenMask, params: &MeshParams) -> Re
 }
 
 /// Removes the pieces of `mesh` smaller than `min_mm2` (and the vertices only they used).
+///
+/// Pieces are joined through shared vertices: around each vertex of a marching-cubes surface the
+/// triangles form one fan joined edge to edge (a cut grid edge has one vertex, and every cell's polygon
+/// through it meets the next cell's on their common face), so these are the edge-joined pieces, found
+/// without the triangle adjacency, which is left to the stages that use it.
 fn drop_small_pieces(mesh: SurfaceMesh, min_mm2: f64) -> Result<Extraction, MeshError> {
-    let pieces = connected_pieces(&mesh, |_| 0);
+    let pieces = vertex_pieces(mesh.triangles(), mesh.vertex_count());
     let area = piece_areas(&mesh, &pieces);
     let small: Vec<bool> = area.iter().map(|&a| a < min_mm2).collect();
     if !small.contains(&true) {
@@ -210,7 +216,6 @@ fn drop_small_pieces(mesh: SurfaceMesh, min_mm2: f64) -> Result<Extraction, Mesh
         triangles: mesh.triangle_count() - kept.len(),
         area_mm2: area.iter().zip(&small).filter(|(_, s)| **s).map(|(a, _)| a).sum(),
     };
-    let adjacency = mesh.adjacency().restricted(&kept);
     let (positions, normals, triangles) = mesh.into_parts();
     let mut renumber = vec![u32::MAX; positions.len()];
     let (mut kept_positions, mut kept_normals) = (Vec::new(), Vec::new());
@@ -229,7 +234,7 @@ fn drop_small_pieces(mesh: SurfaceMesh, min_mm2: f64) -> Result<Extraction, Mesh
         })
         .collect();
     let mesh = SurfaceMesh::new(kept_positions, kept_normals, kept_triangles)?;
-    Ok(Extraction { mesh: SurfaceMesh::with_adjacency(mesh, adjacency), dropped })
+    Ok(Extraction { mesh, dropped })
 }
 
 /// The area of each piece, mm². Triangles are summed in fixed blocks in parallel, each block as runs of
@@ -274,6 +279,7 @@ fn check_grids(scan: &Volume<i16>, lumen: &LumenMask) -> Result<(), MeshError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::connected_pieces;
 
     #[test]
     fn piece_areas_sum_each_piece_across_blocks() {

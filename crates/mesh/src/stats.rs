@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::SurfaceMesh;
+use crate::topology::vertex_pieces;
 
 /// Figures about a [`SurfaceMesh`], for `report.json`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -94,7 +95,8 @@ pub fn stats(mesh: &SurfaceMesh) -> MeshStats {
         || {
             let (lo, hi) = bounds(mesh);
             let volume = enclosed_volume(mesh, (lo + hi) / 2.0);
-            ((lo, hi), referenced_vertices(mesh), area(mesh), volume, components(mesh))
+            let components = vertex_pieces(mesh.triangles(), mesh.vertex_count()).count();
+            ((lo, hi), referenced_vertices(mesh), area(mesh), volume, components)
         },
     );
     MeshStats {
@@ -146,31 +148,6 @@ fn enclosed_volume(mesh: &SurfaceMesh, reference: DVec3) -> f64 {
         })
         .sum();
     -signed
-}
-
-/// Union–find over vertices, joined along triangle edges.
-fn components(mesh: &SurfaceMesh) -> usize {
-    let mut parent: Vec<u32> = (0..mesh.vertex_count() as u32).collect();
-    fn root(parent: &mut [u32], mut v: u32) -> u32 {
-        while parent[v as usize] != v {
-            let up = parent[parent[v as usize] as usize];
-            parent[v as usize] = up; // path halving
-            v = up;
-        }
-        v
-    }
-    for t in mesh.triangles() {
-        for n in 1..3 {
-            let (a, b) = (root(&mut parent, t[0]), root(&mut parent, t[n]));
-            if a != b {
-                parent[a.max(b) as usize] = a.min(b);
-            }
-        }
-    }
-    let mut roots: Vec<u32> = mesh.triangles().iter().map(|t| root(&mut parent, t[0])).collect();
-    roots.sort_unstable();
-    roots.dedup();
-    roots.len()
 }
 
 /// FNV-1a, 64 bits, for hashing integer data into golden files.

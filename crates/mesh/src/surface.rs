@@ -20,8 +20,8 @@ const UNIT_TOLERANCE: f32 = 1e-3;
 /// Guaranteed by construction: at least one triangle, as many normals as positions, every coordinate
 /// finite, every normal of unit length, every index in range, and no triangle repeating a vertex.
 ///
-/// The mesh carries its triangle [`Adjacency`], found on first use (or by the stage that made the mesh)
-/// and then shared by every user, so ring bands, halves and unseen patches never redo it.
+/// The mesh carries its triangle [`Adjacency`], found on first use and then shared by every user, so ring
+/// bands, halves and unseen patches never redo it.
 #[derive(Clone, Debug)]
 pub struct SurfaceMesh {
     positions: Vec<[f32; 3]>,
@@ -73,12 +73,6 @@ impl SurfaceMesh {
             return Err(MeshError::RepeatedVertex { triangle });
         }
         Ok(Self { positions, normals, triangles, adjacency: OnceLock::new() })
-    }
-
-    /// A mesh with its adjacency already known (checked data, from this crate's own operations).
-    pub(crate) fn with_adjacency(mesh: SurfaceMesh, adjacency: Adjacency) -> Self {
-        debug_assert_eq!(adjacency.len(), mesh.triangles.len());
-        Self { adjacency: OnceLock::from(adjacency), ..mesh }
     }
 
     /// Which triangle lies across each edge of each triangle: found on the first call.

@@ -62,17 +62,6 @@ impl Adjacency {
     pub fn is_empty(&self) -> bool {
         self.across.is_empty()
     }
-
-    /// The adjacency of the triangles `kept` (increasing, old numbers) after the others are removed,
-    /// renumbered; `kept` must hold every neighbour of each of its triangles (whole pieces).
-    pub(crate) fn restricted(&self, kept: &[u32]) -> Self {
-        let mut renumber = vec![NO_NEIGHBOUR; self.across.len()];
-        for (new, &old) in kept.iter().enumerate() {
-            renumber[old as usize] = new as u32;
-        }
-        let map = |u: u32| if u == NO_NEIGHBOUR { u } else { renumber[u as usize] };
-        Self { across: kept.iter().map(|&t| self.across[t as usize].map(map)).collect() }
-    }
 }
 
 /// The pieces of a mesh's triangles, each within one group.
@@ -155,6 +144,31 @@ pub fn connected_pieces(mesh: &SurfaceMesh, group: impl Fn(usize) -> u32 + Sync)
         };
     }
     Pieces { piece, group: groups }
+}
+
+/// The pieces of triangles joined through shared vertices, numbered in order of their first triangle
+/// (one group). Cheaper than [`connected_pieces`], and needs no [`Adjacency`]; on a surface whose every
+/// vertex has one fan of triangles joined edge to edge around it, as marching cubes makes, the pieces are
+/// the same.
+pub(crate) fn vertex_pieces(triangles: &[[u32; 3]], vertex_count: usize) -> Pieces {
+    let mut parent: Vec<u32> = (0..vertex_count as u32).collect();
+    for &[a, b, c] in triangles {
+        join(&mut parent, 0, a, b);
+        join(&mut parent, 0, a, c);
+    }
+    let mut piece_of_root = vec![u32::MAX; vertex_count];
+    let mut count = 0;
+    let piece = (triangles.iter())
+        .map(|t| {
+            let slot = &mut piece_of_root[find(&mut parent, 0, t[0]) as usize];
+            if *slot == u32::MAX {
+                *slot = count;
+                count += 1;
+            }
+            *slot
+        })
+        .collect();
+    Pieces { piece, group: vec![0; count as usize] }
 }
 
 /// Joins the sets of `a` and `b` in `parent`, the parents of the elements from `base` on.
@@ -317,14 +331,5 @@ mod tests {
             assert_eq!(p.piece, expected, "{threads} threads");
             assert_eq!(p.group, vec![0, 0]);
         }
-    }
-
-    #[test]
-    fn restricting_to_whole_pieces_renumbers() {
-        let a = strip().adjacency().clone();
-        let r = a.restricted(&[0, 1, 2]);
-        assert_eq!(r.len(), 3);
-        assert_eq!(r.across(1), [NO_NEIGHBOUR, 2, 0]);
-        assert_eq!(a.restricted(&[3]).across(0), [NO_NEIGHBOUR; 3]);
     }
 }

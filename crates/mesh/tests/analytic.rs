@@ -6,7 +6,9 @@ mod common;
 use std::f64::consts::PI;
 
 use common::{ball, centre, iso_offset, lumen_of, scan_of};
-use flyover_mesh::{MeshError, MeshParams, MeshStats, SurfaceMesh, extract, extract_surface, stats};
+use flyover_mesh::{
+    MeshError, MeshParams, MeshStats, SurfaceMesh, connected_pieces, extract, extract_surface, stats,
+};
 use flyover_volume::{Connectivity, Geometry, LumenMask, Seed, SegmentParams, Volume, segment};
 use glam::{DMat3, DVec3};
 
@@ -301,16 +303,44 @@ fn a_lone_sub_iso_voxel_of_the_wall_is_dropped_and_counted() {
     assert_eq!(without.dropped.triangles, with.mesh.triangle_count() - without.mesh.triangle_count());
     assert!(without.dropped.area_mm2 > 0.1 && without.dropped.area_mm2 < 4.0, "{:?}", without.dropped);
     assert_eq!(s.vertices, without.mesh.positions().iter().len(), "no unused vertex is kept");
-    // The adjacency carried over matches one found afresh.
-    let fresh = SurfaceMesh::new(
-        without.mesh.positions().to_vec(),
-        without.mesh.normals().to_vec(),
-        without.mesh.triangles().to_vec(),
-    )
+}
+
+#[test]
+fn on_a_noisy_wall_the_pieces_joined_through_vertices_are_those_joined_through_edges() {
+    // An air cube in tissue whose one-voxel shell reads scattered values across the iso level (bumps,
+    // ambiguous cells), with lone tissue voxels scattered through the air, some touching at an edge or a
+    // corner: each a speck of its own or joined to its neighbours, as marching cubes decides. The stage
+    // finds pieces through shared vertices (as `stats` counts components), not the triangle adjacency.
+    let g = Geometry::axis_aligned(DVec3::ZERO, DVec3::ONE).unwrap();
+    let air = |i: usize| (6..34).contains(&i);
+    let hash = |i: usize, j: usize, k: usize| {
+        let mixed = (i as u64 * 73_856_093) ^ (j as u64 * 19_349_663) ^ (k as u64 * 83_492_791);
+        mixed.wrapping_mul(0x9e37_79b9) >> 7
+    };
+    let scan = Volume::from_fn([40, 40, 40], g, |[i, j, k]| {
+        let h = hash(i, j, k);
+        match (air(i) && air(j) && air(k), h % 40) {
+            (true, 0) => 40,
+            (true, _) => -1000,
+            (false, _) => -750 + (h % 800) as i16,
+        }
+    })
     .unwrap();
-    for t in 0..fresh.triangle_count() {
-        assert_eq!(fresh.adjacency().across(t), without.mesh.adjacency().across(t), "triangle {t}");
+    let lumen = lumen_of(&scan);
+    let keep_all = MeshParams { min_piece_area_mm2: 0.0, ..MeshParams::default() };
+    let all = extract(&scan, &lumen, &keep_all).unwrap().mesh;
+    // Edge-joined triangles share vertices, so the vertex-joined pieces can only be fewer: as many means
+    // the same pieces.
+    let by_edges = connected_pieces(&all, |_| 0);
+    assert_eq!(stats(&all).components, by_edges.count());
+    let mut area = vec![0.0; by_edges.count()];
+    for (t, &p) in by_edges.piece.iter().enumerate() {
+        area[p as usize] += all.face_area_vector(t).length() / 2.0;
     }
+    let specks = area.iter().filter(|&&a| a < MeshParams::default().min_piece_area_mm2).count();
+    assert!(specks >= 5, "the scattered voxels make specks: {specks} of {} pieces", area.len());
+    let dropped = extract(&scan, &lumen, &MeshParams::default()).unwrap().dropped;
+    assert_eq!(dropped.pieces, specks);
 }
 
 #[test]

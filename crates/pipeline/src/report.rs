@@ -314,13 +314,21 @@ pub struct MeshReport {
     pub dropped_pieces: DroppedPieces,
     /// Extraction time, s (the figures above are computed afterwards, outside it).
     pub seconds: f64,
+    /// Time to find the triangle adjacency that the rings, the halves and the unseen patches share, s:
+    /// found beside the figures above, outside `seconds` (marching cubes itself does not need it).
+    pub adjacency_seconds: f64,
     /// Whether the surface came from the cache (`seconds` is then the time to load it).
     pub cached: bool,
 }
 
 impl MeshReport {
+    /// The figures, and the mesh's adjacency found beside them: the figures' sums are serial, so the
+    /// other core would otherwise idle, and the first stage to need the adjacency would wait for it.
     pub(crate) fn new(extraction: &Extraction, seconds: f64, cached: bool) -> Self {
-        let s = flyover_mesh::stats(&extraction.mesh);
+        let (s, (_, adjacency_seconds)) = rayon::join(
+            || flyover_mesh::stats(&extraction.mesh),
+            || crate::timed(|| extraction.mesh.adjacency()),
+        );
         Self {
             vertices: s.vertices,
             triangles: s.triangles,
@@ -331,6 +339,7 @@ impl MeshReport {
             components: s.components,
             dropped_pieces: extraction.dropped,
             seconds,
+            adjacency_seconds,
             cached,
         }
     }
