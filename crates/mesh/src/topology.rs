@@ -1,5 +1,6 @@
 //! Triangle adjacency across edges, and the connected pieces it defines: computed once per mesh and
-//! shared by every stage that asks "which triangles touch" (ring bands, halves, unseen patches, specks).
+//! shared by every stage that asks "which triangles touch" (ring bands, halves, unseen patches); and the
+//! pieces joined through shared vertices, which need no adjacency (marching cubes' specks, components).
 
 use rayon::prelude::*;
 
