@@ -43,9 +43,9 @@ pub(crate) fn seen_by_view(
     tolerance_mm: f64,
     scratch: &mut Scratch,
     seen: &Seen,
-) {
+) -> usize {
     let view = camera.view();
-    gather(index, surface, camera, tolerance_mm, seen, scratch);
+    let proven_hidden = gather(scene, index, surface, camera, tolerance_mm, seen, scratch);
     let Scratch { candidates, limits, ids } = scratch;
     cast_wanted(scene, view, limits, ids);
     for (r, sight) in candidates.iter() {
@@ -54,35 +54,97 @@ pub(crate) fn seen_by_view(
             NO_HIT => cast_pixel(scene, view, px.0, px.1).map(|h| (h.triangle, h.depth_mm)),
             hit => Some((hit, ids.depth_mm()[i])),
         };
-        if shows(shown, camera, r.triangle, r.position(surface), r.normal(index), sight, tolerance_mm) {
+        let (p, normal) = (r.position(surface), r.normal(index));
+        if shows(shown, camera, r.triangle, p, normal, sight, tolerance_mm) {
             seen.mark(r.sample);
+        } else if let Some((triangle, depth)) = shown
+            && in_front_mm(camera, sight, depth, p, normal) > tolerance_mm
+        {
+            seen.set_occluder(r, triangle);
         }
     }
+    proven_hidden
 }
 
-/// Fills `scratch` with the view's candidates (the samples not set in `seen` that `camera` resolves) and
-/// each pixel's limit: the farthest [`decisive_mm`] of the candidates in it, 0 where there are none.
+/// Most triangles a walk from a sample's last known occluder steps on ([`Scene::walk_pixel`]). On the
+/// clinical phantom's fly-through, where four in five of a view's candidates are hidden (mostly behind
+/// haustral folds), 8 steps prove about 93 % of those that have an occluder hidden; 1 step (the occluder
+/// itself) 28 %, 4 steps 84 %, 16 steps 95 %.
+const WALK_STEPS: u32 = 8;
+
+/// How far beyond the tolerance in front of a sample's plane a hit must stand to prove the sample hidden:
+/// far above the rounding of the hit point (depths in `f32`, about 1e-5 mm at 100 mm).
+const PROOF_MARGIN_MM: f64 = 1e-3;
+
+/// Whether the occluder known for the sample `r` (its triangle's unit normal `normal`, its `sight`), or a
+/// triangle a short walk from it, proves that the pixel `r` projects into does not show it; keeps the
+/// occluder found for the next view.
+///
+/// The proof: the pixel's ray meets the plane of `r`'s triangle from the front, so along the ray the
+/// height above that plane falls. A triangle the ray meets at a height above the tolerance (and the
+/// margin) therefore has the ray's first hit, which lies no farther ([`Scene::walk_pixel`]), at least as
+/// high: not within the tolerance of the plane, and not on `r`'s own triangle, which lies in it. So
+/// [`shows`] is false on the full buffer too, and the sample needs no ray.
+fn proven_hidden(
+    scene: &Scene<'_>,
+    camera: &Camera,
+    seen: &Seen,
+    r: &Resolved,
+    (p, normal): (DVec3, DVec3),
+    sight: &Sight,
+    tolerance_mm: f64,
+) -> bool {
+    let (Some(known), Some(_)) = (seen.occluder(r), sight.on_plane) else {
+        return false;
+    };
+    let (x, y) = r.pixel;
+    let Some((found, depth)) = scene.walk_pixel(camera.view(), x, y, known, WALK_STEPS) else {
+        return false;
+    };
+    let hidden = in_front_mm(camera, sight, depth, p, normal) > tolerance_mm + PROOF_MARGIN_MM;
+    if hidden && found != known {
+        seen.set_occluder(r, found);
+    }
+    hidden
+}
+
+/// How far in front of the plane through `p` with unit normal `normal` the point `depth` mm along
+/// `sight`'s ray stands, mm.
+fn in_front_mm(camera: &Camera, sight: &Sight, depth: f32, p: DVec3, normal: DVec3) -> f64 {
+    normal.dot(camera.position() + sight.ray * f64::from(depth) - p)
+}
+
+/// Fills `scratch` with the view's candidates (the samples not set in `seen` that `camera` resolves,
+/// less those [`proven_hidden`] by their known occluders) and each pixel's limit: the farthest
+/// [`decisive_mm`] of the candidates in it, 0 where there are none. Returns how many were proven hidden.
 fn gather(
+    scene: &Scene<'_>,
     index: &PassIndex,
     surface: &Surface<'_>,
     camera: &Camera,
     tolerance_mm: f64,
     seen: &Seen,
     scratch: &mut Scratch,
-) {
+) -> usize {
     let view = camera.view();
     let Scratch { candidates, limits, .. } = scratch;
     candidates.clear();
     limits.clear();
     limits.resize(view.pixel_count(), 0.0);
+    let mut hidden = 0;
     scan::for_each_resolved(index, surface, camera, seen, |r| {
-        let p = r.position(surface);
-        let sight = Sight::of(camera, r.pixel, p, r.normal(index));
+        let (p, normal) = (r.position(surface), r.normal(index));
+        let sight = Sight::of(camera, r.pixel, p, normal);
+        if proven_hidden(scene, camera, seen, &r, (p, normal), &sight, tolerance_mm) {
+            hidden += 1;
+            return;
+        }
         candidates.push((r, sight));
         let reach = decisive_mm(camera, p, &sight, tolerance_mm) as f32;
         let limit = &mut limits[pixel_index(view, r.pixel)];
         *limit = limit.max(reach);
     });
+    hidden
 }
 
 /// Row-major index of pixel `(x, y)` of `view`.
@@ -175,18 +237,12 @@ mod tests {
             let limited = Seen::new(surface);
             seen_by_view(scene, index, surface, camera, tolerance, &mut scratch, &limited);
             let limited = limited.into_samples();
-            // The same candidates decided on the full buffer.
             let full = cast(scene, view);
-            let by_full = Seen::new(surface);
-            scan::for_each_resolved(index, surface, camera, &by_full, |r| {
-                let shown = full.hit(r.pixel.0, r.pixel.1).map(|h| (h.triangle, h.depth_mm));
-                let (p, normal) = (r.position(surface), r.normal(index));
-                let sight = Sight::of(camera, r.pixel, p, normal);
-                if shows(shown, camera, r.triangle, p, normal, &sight, tolerance) {
-                    by_full.mark(r.sample);
-                }
-            });
-            assert_eq!(limited, by_full.into_samples(), "pass {i}, view {view:?}");
+            assert_eq!(
+                limited,
+                by_full_buffer(surface, index, camera, &full, tolerance),
+                "pass {i}, view {view:?}"
+            );
             seen_total += limited.iter().map(|w| w.count_ones()).sum::<u32>();
             // What the limits left out: asked pixels whose hit lies beyond their limit.
             let asked = scratch.limits.iter().enumerate().filter(|&(_, &l)| l > 0.0);
@@ -200,5 +256,54 @@ mod tests {
         eprintln!("{seen_total} samples seen; {cast_pixels} of {pixels} pixels cast, {cut_short} cut short");
         assert!(seen_total > 10_000 && cut_short > 100, "{seen_total} seen, {cut_short} cut short");
         assert!(cast_pixels * 2 < pixels, "{cast_pixels} of {pixels} pixels cast");
+    }
+
+    /// The samples `camera` resolves that its full ID buffer `full` shows, as bits.
+    fn by_full_buffer(
+        surface: &Surface<'_>,
+        index: &PassIndex,
+        camera: &Camera,
+        full: &IdBuffer,
+        tolerance: f64,
+    ) -> Vec<u64> {
+        let by_full = Seen::new(surface);
+        scan::for_each_resolved(index, surface, camera, &by_full, |r| {
+            let shown = full.hit(r.pixel.0, r.pixel.1).map(|h| (h.triangle, h.depth_mm));
+            let (p, normal) = (r.position(surface), r.normal(index));
+            let sight = Sight::of(camera, r.pixel, p, normal);
+            if shows(shown, camera, r.triangle, p, normal, &sight, tolerance) {
+                by_full.mark(r.sample);
+            }
+        });
+        by_full.into_samples()
+    }
+
+    /// Occluders known from the views before decide nothing: on every 2nd view of the small phantom's
+    /// passes, each pass's views measured in order on one `Seen` (as a worker measures its run of
+    /// views), every view newly sees exactly the samples, of those not seen before it, that its full ID
+    /// buffer shows — while the known occluders spare many candidates their rays.
+    #[test]
+    fn occluders_known_from_earlier_views_decide_nothing() {
+        let params = CoverageParams::default();
+        let tolerance = params.occlusion_tolerance_mm;
+        with_small_passes(2, &params, |surface, passes| {
+            let mut scratch = Scratch::new();
+            let (mut proven, mut pass_seen) = (0, None::<(usize, Seen)>);
+            each_view(surface, passes, &params, |i, pass, index, camera| {
+                if pass_seen.as_ref().is_none_or(|(p, _)| *p != i) {
+                    pass_seen = Some((i, Seen::new(surface)));
+                }
+                let seen = pass_seen.as_ref().map(|(_, seen)| seen).unwrap();
+                let before = seen.samples_now();
+                proven += seen_by_view(pass.scene(), index, surface, camera, tolerance, &mut scratch, seen);
+                let newly: Vec<u64> = seen.samples_now().iter().zip(&before).map(|(a, b)| a & !b).collect();
+                let full =
+                    by_full_buffer(surface, index, camera, &cast(pass.scene(), camera.view()), tolerance);
+                let expected: Vec<u64> = full.iter().zip(&before).map(|(a, b)| a & !b).collect();
+                assert_eq!(newly, expected, "pass {i}, view {:?}", camera.view());
+            });
+            eprintln!("{proven} candidates proven hidden by known occluders");
+            assert!(proven > 100_000, "{proven}");
+        });
     }
 }

@@ -59,7 +59,13 @@
 //!   region the view can resolve that it might resolve (they are scanned by clusters, patches of up to 32
 //!   samples, and a cluster whose box and cone of normals rule out any resolved sample is passed over,
 //!   which cuts the samples a view of the clinical phantom's fly-through looks at by about 60 %), plus
-//!   one ray per pixel its candidates fall in (rays of a tile with many go as one packet). The order the
+//!   one ray per pixel its candidates fall in (rays of a tile with many go as one packet). A candidate
+//!   needs no ray when a triangle standing more than the tolerance in front of its plane lies on its
+//!   pixel's ray: the pixel's first hit then stands at least as high. Each sample keeps the triangle that
+//!   the last view to find it hidden saw in front of it, and a walk of a few triangles from there
+//!   ([`flyover_render::Scene::walk_pixel`]) finds the occluding fold on the new pixel's ray; in the
+//!   clinical phantom's fly-through, where four in five of a view's candidates are hidden, that spares
+//!   about 93 % of those a ray (a test checks every decision against the full buffer). The order the
 //!   views are measured in decides how many candidates there are, not what is seen: every 8th view
 //!   first, then the others, each round last first, so that a sample is met first by a view likely to
 //!   see it — from overhead in a fly-over, from near in a fly-through — and the views after it skip it.

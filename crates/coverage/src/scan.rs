@@ -1,7 +1,7 @@
 //! The scan both methods share: the samples a view resolves that no view has been seen to see yet, found
 //! through the sample grid, and what a pass's views have seen so far (`Seen`).
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use glam::DVec3;
 
@@ -16,16 +16,40 @@ use crate::pass::{NOT_IN_PASS, PassIndex};
 /// be skipped. Whatever order the threads set bits in, the bits in the end are the union of what each view
 /// sees, since a view's decision about a sample depends on no other sample: a bit set early only spares
 /// the views after it their work on that sample.
+///
+/// It also keeps, per sample (in the grid's order, as a scan meets them), a triangle last seen in front of
+/// it ([`Seen::occluder`]): a hint that decides nothing by itself either, since a method only uses it
+/// where it can prove with it that the sample is hidden.
 pub(crate) struct Seen {
     samples: Vec<AtomicU64>,
     done_clusters: Vec<AtomicU64>,
+    occluders: Vec<AtomicU32>,
 }
 
+/// No occluder known.
+const NO_OCCLUDER: u32 = u32::MAX;
+
 impl Seen {
-    /// Nothing seen yet.
+    /// Nothing seen yet, and no occluder known.
     pub(crate) fn new(surface: &Surface<'_>) -> Self {
         let zeros = |bits: usize| (0..bits.div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
-        Self { samples: zeros(surface.sample_count()), done_clusters: zeros(surface.grid().cluster_count()) }
+        let occluders = (0..surface.sample_count()).map(|_| AtomicU32::new(NO_OCCLUDER)).collect();
+        Self {
+            samples: zeros(surface.sample_count()),
+            done_clusters: zeros(surface.grid().cluster_count()),
+            occluders,
+        }
+    }
+
+    /// A triangle of the pass that some view found standing in front of the sample `r`, if any.
+    pub(crate) fn occluder(&self, r: &Resolved) -> Option<u32> {
+        let t = self.occluders[r.at as usize].load(Ordering::Relaxed);
+        (t != NO_OCCLUDER).then_some(t)
+    }
+
+    /// Records `t` as a triangle of the pass found standing in front of the sample `r`.
+    pub(crate) fn set_occluder(&self, r: &Resolved, t: u32) {
+        self.occluders[r.at as usize].store(t, Ordering::Relaxed);
     }
 
     /// Whether sample `s` was seen.
@@ -36,6 +60,12 @@ impl Seen {
     /// Records sample `s` as seen.
     pub(crate) fn mark(&self, s: u32) {
         set(&self.samples, s as usize);
+    }
+
+    /// The samples' bits as they stand.
+    #[cfg(test)]
+    pub(crate) fn samples_now(&self) -> Vec<u64> {
+        self.samples.iter().map(|w| w.load(Ordering::Relaxed)).collect()
     }
 
     /// The seen samples' bits.

@@ -102,12 +102,49 @@ impl SeenFrom {
     /// rejects.
     #[inline(always)]
     pub(crate) fn distance(&self, direction: [f32; 3]) -> f32 {
+        self.crossing(direction).distance()
+    }
+
+    /// Where the ray along `direction` meets the triangle's plane.
+    #[inline(always)]
+    pub(crate) fn crossing(&self, direction: [f32; 3]) -> Crossing {
         let inv_det = 1.0 / dot(direction, self.n);
         let u = dot(direction, self.a) * inv_det;
         let v = dot(direction, self.b) * inv_det;
-        let t = self.t_num * inv_det;
+        Crossing { u, v, t: self.t_num * inv_det }
+    }
+}
+
+/// Where a ray meets a triangle's plane: barycentric `u` (the weight of `v1`), `v` (of `v2`), and the
+/// distance `t` along the ray; non-finite for a ray in the plane.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Crossing {
+    pub(crate) u: f32,
+    pub(crate) v: f32,
+    pub(crate) t: f32,
+}
+
+impl Crossing {
+    /// The distance to the hit, or infinity when the crossing is behind the origin or more than
+    /// [`EDGE_MARGIN`] outside the triangle (or not finite).
+    #[inline(always)]
+    pub(crate) fn distance(&self) -> f32 {
+        let Self { u, v, t } = *self;
         let inside = (u >= -EDGE_MARGIN) & (v >= -EDGE_MARGIN) & (u + v <= 1.0 + EDGE_MARGIN);
         if inside & (t > 0.0) { t } else { f32::INFINITY }
+    }
+
+    /// The triangle's edge beyond which the crossing lies farthest, as the index `e` of the edge
+    /// `(v_e, v_{e+1})`: the one opposite the corner of least weight.
+    pub(crate) fn edge_beyond(&self) -> usize {
+        let w = 1.0 - self.u - self.v;
+        if self.v <= self.u && self.v <= w {
+            0
+        } else if w <= self.u {
+            1
+        } else {
+            2
+        }
     }
 }
 

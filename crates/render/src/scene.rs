@@ -1,9 +1,12 @@
 //! `Scene`: a mesh made ready for ray casting — obvhs's compressed wide BVH (CWBVH: 8 children a node,
 //! child boxes quantised to bytes) over its triangles, the triangles re-laid in BVH order, the map from BVH
 //! slots back to mesh triangle ids, and two traversals of it: one ray at a time by slab tests
-//! ([`Scene::first_hit`]), and a packet of camera rays at a time by frustum tests (used by `cast`).
+//! ([`Scene::first_hit`]), and a packet of camera rays at a time by frustum tests (used by `cast`); and a
+//! walk across the mesh's edges to a triangle on a pixel's ray ([`Scene::walk_pixel`]).
 
-use flyover_mesh::SurfaceMesh;
+use std::sync::OnceLock;
+
+use flyover_mesh::{NO_NEIGHBOUR, SurfaceMesh};
 use glam::DVec3;
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
@@ -12,10 +15,11 @@ use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ploc::PlocBuilder;
 use obvhs::triangle::Triangle;
+use rayon::prelude::*;
 
 use crate::kernel::{CULL_SLACK, EDGE_MARGIN, KernelTriangle, closer};
 use crate::packet::Packet;
-use crate::{Hit, RenderError};
+use crate::{Hit, RenderError, View};
 
 /// Slot of "no triangle yet" during a traversal.
 pub(crate) const NO_SLOT: u32 = u32::MAX;
@@ -46,6 +50,19 @@ pub struct Scene<'m> {
     kernel: Vec<KernelTriangle>,
     /// Mesh triangle id of each BVH slot.
     mesh_ids: Vec<u32>,
+    /// What [`Scene::walk_pixel`] walks on, made on its first use: most scenes are never walked on.
+    walk: OnceLock<Walk>,
+}
+
+/// The mesh's edge adjacency in BVH slots, so that a walk reads the triangles it steps on from the
+/// kernel's slot-ordered array (where neighbours mostly sit near each other) instead of gathering corners.
+#[derive(Debug)]
+struct Walk {
+    /// Per slot, the slots across its triangle's edges `(v0, v1)`, `(v1, v2)`, `(v2, v0)`; [`NO_SLOT`] on
+    /// the boundary.
+    across: Vec<[u32; 3]>,
+    /// Per mesh triangle, its slot.
+    slot_of: Vec<u32>,
 }
 
 impl std::fmt::Debug for Scene<'_> {
@@ -103,7 +120,7 @@ impl<'m> Scene<'m> {
         let bvh = build_cwbvh(&triangles);
         let mesh_ids = bvh.primitive_indices.clone();
         let kernel = mesh_ids.iter().map(|&id| kernel_of(id as usize)).collect();
-        Ok(Self { mesh, bvh, kernel, mesh_ids })
+        Ok(Self { mesh, bvh, kernel, mesh_ids, walk: OnceLock::new() })
     }
 
     /// The mesh this scene casts against.
@@ -162,6 +179,37 @@ impl<'m> Scene<'m> {
         let (o, d) = ray_of(origin, direction)?;
         let (t, slot) = self.trace_ray(o, d, max_t, Stop::AtNearest, stack);
         (slot != NO_SLOT).then(|| self.hit(slot, t, d))
+    }
+
+    /// A triangle that pixel `(x, y)`'s ray of `view` (the ray [`crate::cast`] casts there, bit for bit)
+    /// meets, looked for by walking across the mesh from triangle `start`: where the ray misses a
+    /// triangle, on to the neighbour across the edge beyond which it meets the triangle's plane, at most
+    /// `steps` triangles in all. Gives the triangle met and the distance along the ray, by the very test
+    /// the traversal applies; `None` when the walk runs out of steps, off the mesh's boundary, or the
+    /// pixel is outside the image or `start` not a triangle of the mesh.
+    ///
+    /// Whenever it gives a distance, the first hit [`crate::cast`] records at that pixel lies no farther:
+    /// a proof, at the cost of a few triangles, that nothing beyond it shows there. A ray that met a
+    /// triangle in one view mostly meets it, or one a few steps away, in the next view from nearby.
+    pub fn walk_pixel(&self, view: &View, x: u32, y: u32, start: u32, steps: u32) -> Option<(u32, f32)> {
+        if x >= view.width() || y >= view.height() {
+            return None;
+        }
+        let (o, d) = ray_of(view.position(), view.ray_direction(x, y))?;
+        let walk = self.walk.get_or_init(|| Walk::new(self.mesh, &self.mesh_ids));
+        let mut slot = *walk.slot_of.get(start as usize)?;
+        for _ in 0..steps {
+            let crossing = self.kernel[slot as usize].seen_from(o).crossing(d);
+            let t = crossing.distance();
+            if t < f32::INFINITY {
+                return Some((self.mesh_ids[slot as usize], t));
+            }
+            slot = walk.across[slot as usize][crossing.edge_beyond()];
+            if slot == NO_SLOT {
+                return None;
+            }
+        }
+        None
     }
 
     /// The hit in `slot` at distance `t` along unit `direction`, as reported to callers.
@@ -233,6 +281,26 @@ impl<'m> Scene<'m> {
             let node = &self.bvh.nodes[next.first as usize];
             push_children(stack, node, packet.reach2(node, far2));
         }
+    }
+}
+
+impl Walk {
+    /// The slots' neighbours, from the mesh's adjacency and the BVH's slot order.
+    fn new(mesh: &SurfaceMesh, mesh_ids: &[u32]) -> Self {
+        let mut slot_of = vec![NO_SLOT; mesh_ids.len()];
+        for (slot, &id) in mesh_ids.iter().enumerate() {
+            slot_of[id as usize] = slot as u32;
+        }
+        let adjacency = mesh.adjacency();
+        let across = mesh_ids
+            .par_iter()
+            .map(|&id| {
+                adjacency
+                    .across(id as usize)
+                    .map(|t| if t == NO_NEIGHBOUR { NO_SLOT } else { slot_of[t as usize] })
+            })
+            .collect();
+        Self { across, slot_of }
     }
 }
 
@@ -379,6 +447,59 @@ mod tests {
         // The ray runs in the plane x = 0 of the box's face, from 3 mm below it.
         let face = ([0.0, 3.0, -1.0], [1.0, 4.0, 1.0]);
         assert_eq!(slab(face.0, face.1, inv([0.0, 1.0, 0.0]), f32::INFINITY), Some(3.0));
+    }
+
+    /// A welded, wavy height field `z = f(x, y)` over `n × n` vertices 1 mm apart, its lumen side up.
+    fn height_field(n: u32) -> SurfaceMesh {
+        let at = |i: u32, j: u32| j * n + i;
+        let positions = (0..n * n)
+            .map(|k| {
+                let (x, y) = ((k % n) as f32, (k / n) as f32);
+                [x, y, 0.8 * (x / 3.0).sin() * (y / 4.0).cos()]
+            })
+            .collect();
+        let triangles = (0..n - 1)
+            .flat_map(|j| (0..n - 1).map(move |i| (i, j)))
+            .flat_map(|(i, j)| {
+                [[at(i, j), at(i + 1, j), at(i + 1, j + 1)], [at(i, j), at(i + 1, j + 1), at(i, j + 1)]]
+            })
+            .collect();
+        SurfaceMesh::new(positions, vec![[0.0, 0.0, 1.0]; (n * n) as usize], triangles).unwrap()
+    }
+
+    /// A walk that finds a triangle on a pixel's ray gives what the kernel gives for it, never beyond
+    /// the pixel's first hit: looking down at a height field, long walks from a triangle under the camera
+    /// find each pixel's own triangle nearly everywhere, one step only the start itself (at the few pixels
+    /// on it), and a walk asks nothing outside the image or the mesh.
+    #[test]
+    fn a_walk_finds_a_triangle_on_the_pixel_s_ray_never_beyond_its_first_hit() {
+        let mesh = height_field(40);
+        let scene = Scene::new(&mesh).unwrap();
+        let view = View::new(DVec3::new(19.5, 19.5, 30.0), DVec3::NEG_Z, DVec3::Y, 60.0, 48, 48).unwrap();
+        let ids = crate::cast(&scene, &view);
+        // A triangle under the camera, 1 mm² of the 34 × 34 mm² in view.
+        let start = 2 * (19 * 39 + 19);
+        let (mut found, mut by_one_step) = (0, 0);
+        for (y, x) in (0..48).flat_map(|y| (0..48).map(move |x| (y, x))) {
+            let first = ids.hit(x, y).unwrap();
+            if let Some((t, depth)) = scene.walk_pixel(&view, x, y, start, 200) {
+                assert!(first.depth_mm <= depth, "pixel ({x}, {y}): {t} at {depth}, first hit {first:?}");
+                found += usize::from(t == first.triangle);
+            }
+            if let Some((t, _)) = scene.walk_pixel(&view, x, y, start, 1) {
+                assert_eq!(t, start);
+                by_one_step += 1;
+            }
+        }
+        assert!(found > 48 * 48 * 9 / 10, "{found} of {} pixels", 48 * 48);
+        eprintln!("{found} pixels found by long walks, {by_one_step} by one step");
+        assert!((1..10).contains(&by_one_step), "{by_one_step}");
+        assert_eq!(scene.walk_pixel(&view, 48, 0, start, 200), None, "outside the image");
+        assert_eq!(
+            scene.walk_pixel(&view, 0, 0, mesh.triangle_count() as u32, 200),
+            None,
+            "no such triangle"
+        );
     }
 
     #[test]
