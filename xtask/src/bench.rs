@@ -165,8 +165,9 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
         Row { stage: "split + cameras", ours_s: split_s, throughput: none(), peers: Vec::new() },
         Row {
             stage: "coverage, all Table 1 rows",
-            // The stage also cross-checks its two methods on every 10th antegrade view: a row of its
-            // own, since it measures no navigation.
+            // The stage also cross-checks its two methods on every 10th antegrade view. Its occlusion
+            // rays measure no navigation and get a row of their own; its ID-buffer side is the
+            // antegrade fly-through's first views, so it is part of this row.
             ours_s: rows_s,
             throughput: format!(
                 "fly-over {:.2} %, fly-through {:.2} / {:.2} / {:.2} %",

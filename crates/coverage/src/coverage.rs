@@ -63,22 +63,34 @@ pub fn measure_coverage<'s>(
     if views == 0 {
         return Err(CoverageError::NoViews { passes: passes.len() });
     }
+    let nothing = vec![0u64; surface.sample_count().div_ceil(64)];
+    let seen = measure(surface, passes, method, &nothing)?;
+    Ok(Coverage::from_bits(surface, method, views, seen))
+}
+
+/// The seen bits of what `passes` see by `method`, counting the samples set in `before` as seen from the
+/// start (their views skip them): `before` with what the views see of the rest.
+fn measure(
+    surface: &Surface<'_>,
+    passes: &[Pass<'_>],
+    method: Method,
+    before: &[u64],
+) -> Result<Vec<u64>, CoverageError> {
     let indexes = passes
         .iter()
         .enumerate()
         .map(|(i, pass)| PassIndex::new(surface, pass, i))
         .collect::<Result<Vec<_>, _>>()?;
-    let words = surface.sample_count().div_ceil(64);
     let params = surface.params();
     let (footprint, tolerance) = (params.max_footprint_mm2, params.occlusion_tolerance_mm);
-    let mut seen = vec![0u64; words];
+    let mut seen = before.to_vec();
     for (pass, index) in passes.iter().zip(&indexes) {
         let scene = pass.scene();
         // The threads share what the pass's views have seen (see `Seen`): rayon hands each a run of
         // consecutive views of a round, so by either method each view skips the samples the views measured
         // before it saw, on any thread, and the grid's clusters they have seen all of. See `rounds` for
         // the order, which decides how much there is to skip.
-        let pass_seen = Seen::new(surface);
+        let pass_seen = Seen::after(surface, before);
         for round in rounds(pass.views()) {
             let views = round.par_iter().rev();
             match method {
@@ -94,7 +106,7 @@ pub fn measure_coverage<'s>(
         }
         seen = or_bits(seen, pass_seen.into_samples());
     }
-    Ok(Coverage::from_bits(surface, method, views, seen))
+    Ok(seen)
 }
 
 /// Of a pass's views, every this many go in its first round ([`rounds`]).
@@ -201,6 +213,21 @@ impl<'s> Coverage<'s> {
         }
         let seen = self.seen.iter().zip(&other.seen).map(|(a, b)| a | b).collect();
         Ok(Self::from_bits(self.surface, self.method, self.views + other.views, seen))
+    }
+
+    /// What this navigation and the views of `passes` (more views of it, or of another navigation of
+    /// the same surface) saw, measured by the same method: exactly `self.union(&measure_coverage(..))` of
+    /// those passes, but their views skip from the start what this coverage saw, so they cost only
+    /// what is left. For coverage built up view by view, or a navigation measured in parts (the
+    /// pipeline measures the methods' cross-check on some of the antegrade fly-through's views, then
+    /// the others after them). No new views give this coverage again.
+    pub fn extended(&self, passes: &[Pass<'_>]) -> Result<Coverage<'s>, CoverageError> {
+        let views: usize = passes.iter().map(|p| p.views().len()).sum();
+        if views == 0 {
+            return Ok(self.clone());
+        }
+        let seen = measure(self.surface, passes, self.method, &self.seen)?;
+        Ok(Self::from_bits(self.surface, self.method, self.views + views, seen))
     }
 
     /// Fails unless `other` is a coverage of the same surface.
@@ -361,6 +388,45 @@ mod tests {
                 });
                 assert_eq!(measured.seen_bits(), &alone[..], "{method:?}");
                 assert!(measured.seen_sample_count() > 50_000, "{}", measured.seen_sample_count());
+            }
+        });
+    }
+
+    /// A coverage extended by more views is the union of both parts measured apart, and the coverage
+    /// of all the views at once: by either method, on every 4th view of the small phantom's passes, the
+    /// first quarter of each pass's views measured first and the rest after them.
+    #[test]
+    fn a_coverage_extended_by_more_views_is_that_of_all_of_them() {
+        let params = CoverageParams::default();
+        with_small_passes(4, &params, |surface, passes| {
+            let parts = |keep: fn(usize, usize) -> bool| -> Vec<Vec<View>> {
+                let of_pass = |p: &Pass<'_>| {
+                    let n = p.views().len();
+                    p.views().iter().enumerate().filter(|&(i, _)| keep(i, n)).map(|(_, v)| *v).collect()
+                };
+                passes.iter().map(of_pass).collect()
+            };
+            let (first, rest) = (parts(|i, n| i < n / 4), parts(|i, n| i >= n / 4));
+            fn as_passes<'a>(passes: &[Pass<'a>], views: &'a [Vec<View>]) -> Vec<Pass<'a>> {
+                passes.iter().zip(views).map(|(p, v)| p.with_views(v)).collect()
+            }
+            for method in [Method::IdBuffer, Method::Rays] {
+                let before = measure_coverage(surface, &as_passes(passes, &first), method).unwrap();
+                let extended = before.extended(&as_passes(passes, &rest)).unwrap();
+                let all = measure_coverage(surface, passes, method).unwrap();
+                let apart = before
+                    .union(&measure_coverage(surface, &as_passes(passes, &rest), method).unwrap())
+                    .unwrap();
+                assert_eq!(extended.seen_bits(), all.seen_bits(), "{method:?}");
+                assert_eq!(extended.seen_bits(), apart.seen_bits(), "{method:?}");
+                assert_eq!(extended.view_count(), all.view_count());
+                eprintln!(
+                    "{method:?}: {} samples seen by a quarter of the views, {} by all",
+                    before.seen_sample_count(),
+                    extended.seen_sample_count()
+                );
+                assert!(extended.seen_sample_count() > before.seen_sample_count() + 1000, "{method:?}");
+                assert_eq!(before.extended(&[]).unwrap().seen_bits(), before.seen_bits());
             }
         });
     }

@@ -41,6 +41,11 @@ impl<'a> Pass<'a> {
         Self { scene, to_whole: Some(to_whole), views }
     }
 
+    /// The same scene (and map to the whole surface) with other views.
+    pub fn with_views(&self, views: &'a [View]) -> Self {
+        Self { views, ..*self }
+    }
+
     /// The scene the views are cast against.
     pub fn scene(&self) -> &'a Scene<'a> {
         self.scene

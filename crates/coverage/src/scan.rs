@@ -31,12 +31,18 @@ const NO_OCCLUDER: u32 = u32::MAX;
 
 impl Seen {
     /// Nothing seen yet, and no occluder known.
+    #[cfg(test)]
     pub(crate) fn new(surface: &Surface<'_>) -> Self {
-        let zeros = |bits: usize| (0..bits.div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
+        Self::after(surface, &vec![0; surface.sample_count().div_ceil(64)])
+    }
+
+    /// The samples set in `before` (sample `s` in bit `s % 64` of word `s / 64`) seen, no occluder known.
+    pub(crate) fn after(surface: &Surface<'_>, before: &[u64]) -> Self {
         let occluders = (0..surface.sample_count()).map(|_| AtomicU32::new(NO_OCCLUDER)).collect();
+        let done_clusters = (0..surface.grid().cluster_count().div_ceil(64)).map(|_| AtomicU64::new(0));
         Self {
-            samples: zeros(surface.sample_count()),
-            done_clusters: zeros(surface.grid().cluster_count()),
+            samples: before.iter().map(|&w| AtomicU64::new(w)).collect(),
+            done_clusters: done_clusters.collect(),
             occluders,
         }
     }

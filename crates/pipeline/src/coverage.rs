@@ -69,8 +69,9 @@ pub struct CoverageOutcome {
     pub profiles: Vec<ArcProfile>,
     /// The golden-file summaries of the fly-over and of the two-way fly-through.
     pub summaries: [String; 2],
-    /// Of `report.seconds`, what the two methods' cross-check took: it measures no Table 1 row
-    /// (0 when the outcome came from the cache).
+    /// Of `report.seconds`, what the two methods' cross-check took: its occlusion rays, which measure no
+    /// Table 1 row (its ID-buffer side is the antegrade fly-through's first views); 0 when the outcome
+    /// came from the cache.
     pub cross_check_seconds: f64,
 }
 
@@ -111,16 +112,26 @@ pub(crate) fn measure(
     let [ante_views, retro_views] = through_views;
     let (ante_views, retro_views) = (ante_views?, retro_views?);
     let through = |views: &[View]| measure_coverage(&surface, &[Pass::whole(whole, views)], Method::IdBuffer);
+    // The methods' cross-check compares them on some of the antegrade views. The ID-buffer side of it
+    // is measured first, as the antegrade fly-through's first views; the others extend it.
+    let (checked_views, other_views) = every_nth(&ante_views, params.agreement_stride);
+    let antegrade = || {
+        let checked = through(&checked_views)?;
+        let all = checked.extended(&[Pass::whole(whole, &other_views)])?;
+        Ok::<_, flyover_coverage::CoverageError>((checked, all))
+    };
     let flyover = || measure_fly_over(&surface, inputs.halves, &inputs.scenes.halves, inputs.fly_over, side);
     // All four navigations at once: each one's views run in parallel, but its last views, and the 90°
     // repeat's largely serial split, cameras and scenes, would leave a core idle if they ran in turn.
     let ((antegrade, retrograde), (flyover, flyover_90)) = rayon::join(
-        || rayon::join(|| through(&ante_views), || through(&retro_views)),
+        || rayon::join(antegrade, || through(&retro_views)),
         || rayon::join(flyover, || turned_fly_over(inputs, &surface, side)),
     );
-    let (antegrade, retrograde, flyover, flyover_90) = (antegrade?, retrograde?, flyover?, flyover_90?);
+    let ((checked, antegrade), retrograde) = (antegrade?, retrograde?);
+    let (flyover, flyover_90) = (flyover?, flyover_90?);
     let cross_check = Instant::now();
-    let methods_agree_pp = methods_agreement(&surface, whole, &ante_views, params.agreement_stride)?;
+    let by_rays = measure_coverage(&surface, &[Pass::whole(whole, &checked_views)], Method::Rays)?;
+    let methods_agree_pp = agreement_pp(&checked, &by_rays)?;
     let cross_check_seconds = cross_check.elapsed().as_secs_f64();
     let polyps: Vec<PolypSpec> = inputs.truth.map_or_else(Vec::new, |t| {
         t.polyps
@@ -190,16 +201,9 @@ fn measure_fly_over<'s>(
     Ok(measure_coverage(surface, &passes, Method::IdBuffer)?)
 }
 
-/// Percentage points between the two methods on every `stride`-th view of a navigation.
-fn methods_agreement(
-    surface: &Surface<'_>,
-    scene: &Scene<'_>,
-    views: &[View],
-    stride: usize,
-) -> Result<f64, PipelineError> {
-    let subset: Vec<View> = views.iter().step_by(stride.max(1)).copied().collect();
-    let pass = [Pass::whole(scene, &subset)];
-    let by_ids = measure_coverage(surface, &pass, Method::IdBuffer)?;
-    let by_rays = measure_coverage(surface, &pass, Method::Rays)?;
-    Ok(agreement_pp(&by_ids, &by_rays)?)
+/// Every `stride`-th of `views` (the first among them), and the others.
+fn every_nth(views: &[View], stride: usize) -> (Vec<View>, Vec<View>) {
+    let (nth, others): (Vec<_>, Vec<_>) = views.iter().enumerate().partition(|(i, _)| i % stride.max(1) == 0);
+    let only = |part: Vec<(usize, &View)>| part.into_iter().map(|(_, view)| *view).collect();
+    (only(nth), only(others))
 }
