@@ -2,7 +2,7 @@
 //! the pixel footprint, the pixel-centre rays (render's convention), and the region a resolved point can
 //! lie in.
 
-use flyover_render::View;
+use flyover_render::{PixelRays, View};
 use glam::DVec3;
 
 use crate::pass::NormalCone;
@@ -15,9 +15,11 @@ const FACING_SLACK: f64 = 1e-9;
 pub(crate) type Pixel = (u32, u32);
 
 /// The per-view constants of the criterion.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub(crate) struct Camera {
     view: View,
+    /// The view's pixel rays, as render casts them.
+    rays: PixelRays,
     position: DVec3,
     look: DVec3,
     /// `normalize(look × up)`, as render builds it.
@@ -40,6 +42,7 @@ impl Camera {
         let tan_half = (view.fov_deg().to_radians() / 2.0).tan();
         Self {
             view: *view,
+            rays: view.rays(),
             position: view.position(),
             look: view.look(),
             right,
@@ -121,13 +124,15 @@ impl Camera {
         z <= 0.0 || self.pixel * self.pixel * z * z * z <= self.max_footprint_mm2 * facing
     }
 
-    /// Unit direction of the ray through the centre of pixel `(x, y)`, the convention of
-    /// [`View::ray_direction`] (which the ID buffers are cast with).
+    /// Unit direction of the ray through the centre of pixel `(x, y)`: the one the ID buffers are cast
+    /// with, bit for bit.
     pub(crate) fn pixel_ray(&self, (x, y): Pixel) -> DVec3 {
-        let u = 2.0 * (f64::from(x) + 0.5) / f64::from(self.width) - 1.0;
-        let v = 1.0 - 2.0 * (f64::from(y) + 0.5) / f64::from(self.height);
-        (self.look + self.right * (u * self.tan_half * self.aspect) + self.up * (v * self.tan_half))
-            .normalize()
+        self.rays.direction(x, y)
+    }
+
+    /// The view's pixel rays.
+    pub(crate) fn rays(&self) -> &PixelRays {
+        &self.rays
     }
 
     /// The deepest a resolved point can be along `look`, mm. A resolved point has `s² z³ ≤ F f` with
@@ -205,7 +210,7 @@ mod tests {
         let camera = Camera::new(&v, f64::INFINITY);
         for (x, y) in [(0, 0), (39, 29), (17, 4), (20, 15)] {
             let d = camera.pixel_ray((x, y));
-            assert!((d - v.ray_direction(x, y)).length() < 1e-12, "{x} {y}");
+            assert_eq!(d, v.ray_direction(x, y), "{x} {y}");
             // A surface facing the camera, 25 mm down that ray.
             let p = v.position() + d * 25.0;
             assert_eq!(camera.resolve(p, || -d), Some((x, y)));

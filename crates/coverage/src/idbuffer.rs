@@ -98,7 +98,7 @@ fn proven_hidden(
         return false;
     };
     let (x, y) = r.pixel;
-    let Some((found, depth)) = scene.walk_pixel(camera.view(), x, y, known, WALK_STEPS) else {
+    let Some((found, depth)) = scene.walk_pixel(camera.rays(), x, y, known, WALK_STEPS) else {
         return false;
     };
     let hidden = in_front_mm(camera, sight, depth, p, normal) > tolerance_mm + PROOF_MARGIN_MM;

@@ -74,4 +74,4 @@ pub use scene::Scene;
 pub use shade::{Rendering, ShadeParams, render, shade};
 pub use stats::RenderStats;
 pub use summary::summary;
-pub use view::{MAX_VIEW_SIDE, View, ViewError};
+pub use view::{MAX_VIEW_SIDE, PixelRays, View, ViewError};

@@ -9,7 +9,7 @@ use obvhs::cwbvh::node::CwBvhNode;
 
 use crate::kernel::{CULL_SLACK, KernelTriangle, Planes, closer};
 use crate::scene::{NO_SLOT, WIDTH, child_boxes};
-use crate::view::RayGrid;
+use crate::view::PixelRays;
 
 /// Side of a tile, pixels.
 pub(crate) const TILE: u32 = 8;
@@ -51,7 +51,7 @@ pub(crate) struct Packet {
 impl Packet {
     /// The rays of the tile `[x0, x0 + width) × [y0, y0 + height)` (each side 1..=TILE). Lanes of pixels
     /// outside a partial tile repeat a ray of their block (or of the tile), so every lane is a valid ray.
-    pub(crate) fn new(rays: &RayGrid, x0: u32, y0: u32, width: u32, height: u32) -> Self {
+    pub(crate) fn new(rays: &PixelRays, x0: u32, y0: u32, width: u32, height: u32) -> Self {
         let mut pixels = [[None; BLOCK_LANES]; 4];
         let (mut block_planes, mut live) = (Planes::default(), [false; 4]);
         let (mut a, mut b) = ([[0.0; BLOCK_LANES]; 4], [[0.0; BLOCK_LANES]; 4]);
@@ -206,7 +206,7 @@ fn all_lanes() -> impl Iterator<Item = (usize, usize)> {
 /// ray of the rectangle lies inside. In a rectangle one pixel wide (or high) two corner rays coincide: that
 /// plane's normal is zero and culls nothing, and the two others both contain the rays, which the culling
 /// slack keeps inside despite rounding.
-fn frustum(rays: &RayGrid, x0: u32, y0: u32, width: u32, height: u32) -> Frustum {
+fn frustum(rays: &PixelRays, x0: u32, y0: u32, width: u32, height: u32) -> Frustum {
     let (x1, y1) = (x0 + width - 1, y0 + height - 1);
     let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)].map(|(x, y)| rays.direction(x, y));
     let centre = corners.iter().sum::<DVec3>();

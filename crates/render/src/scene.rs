@@ -19,7 +19,7 @@ use rayon::prelude::*;
 
 use crate::kernel::{CULL_SLACK, EDGE_MARGIN, KernelTriangle, closer};
 use crate::packet::Packet;
-use crate::{Hit, RenderError, View};
+use crate::{Hit, PixelRays, RenderError};
 
 /// Slot of "no triangle yet" during a traversal.
 pub(crate) const NO_SLOT: u32 = u32::MAX;
@@ -58,9 +58,9 @@ pub struct Scene<'m> {
 /// kernel's slot-ordered array (where neighbours mostly sit near each other) instead of gathering corners.
 #[derive(Debug)]
 struct Walk {
-    /// Per slot, the slots across its triangle's edges `(v0, v1)`, `(v1, v2)`, `(v2, v0)`; [`NO_SLOT`] on
-    /// the boundary.
-    across: Vec<[u32; 3]>,
+    /// Per slot, the slots across its triangle's edges `(v0, v1)`, `(v1, v2)`, `(v2, v0)` ([`NO_SLOT`] on
+    /// the boundary), then its mesh triangle id: what a step reads besides the triangle, in one load.
+    steps: Vec<[u32; 4]>,
     /// Per mesh triangle, its slot.
     slot_of: Vec<u32>,
 }
@@ -181,7 +181,8 @@ impl<'m> Scene<'m> {
         (slot != NO_SLOT).then(|| self.hit(slot, t, d))
     }
 
-    /// A triangle that pixel `(x, y)`'s ray of `view` (the ray [`crate::cast`] casts there, bit for bit)
+    /// A triangle that pixel `(x, y)`'s ray of a view (`rays`, the view's [`crate::View::rays`]: the ray
+    /// [`crate::cast`] casts there, bit for bit)
     /// meets, looked for by walking across the mesh from triangle `start`: where the ray misses a
     /// triangle, on to the neighbour across the edge beyond which it meets the triangle's plane, at most
     /// `steps` triangles in all. Gives the triangle met and the distance along the ray, by the very test
@@ -191,20 +192,18 @@ impl<'m> Scene<'m> {
     /// Whenever it gives a distance, the first hit [`crate::cast`] records at that pixel lies no farther:
     /// a proof, at the cost of a few triangles, that nothing beyond it shows there. A ray that met a
     /// triangle in one view mostly meets it, or one a few steps away, in the next view from nearby.
-    pub fn walk_pixel(&self, view: &View, x: u32, y: u32, start: u32, steps: u32) -> Option<(u32, f32)> {
-        if x >= view.width() || y >= view.height() {
-            return None;
-        }
-        let (o, d) = ray_of(view.position(), view.ray_direction(x, y))?;
+    pub fn walk_pixel(&self, rays: &PixelRays, x: u32, y: u32, start: u32, steps: u32) -> Option<(u32, f32)> {
+        let (o, d) = ray_of(rays.origin(), rays.direction_of(x, y)?)?;
         let walk = self.walk.get_or_init(|| Walk::new(self.mesh, &self.mesh_ids));
         let mut slot = *walk.slot_of.get(start as usize)?;
         for _ in 0..steps {
             let crossing = self.kernel[slot as usize].seen_from(o).crossing(d);
+            let [across @ .., id] = walk.steps[slot as usize];
             let t = crossing.distance();
             if t < f32::INFINITY {
-                return Some((self.mesh_ids[slot as usize], t));
+                return Some((id, t));
             }
-            slot = walk.across[slot as usize][crossing.edge_beyond()];
+            slot = across[crossing.edge_beyond()];
             if slot == NO_SLOT {
                 return None;
             }
@@ -292,15 +291,15 @@ impl Walk {
             slot_of[id as usize] = slot as u32;
         }
         let adjacency = mesh.adjacency();
-        let across = mesh_ids
+        let steps = mesh_ids
             .par_iter()
             .map(|&id| {
-                adjacency
-                    .across(id as usize)
-                    .map(|t| if t == NO_NEIGHBOUR { NO_SLOT } else { slot_of[t as usize] })
+                let slot = |t: u32| if t == NO_NEIGHBOUR { NO_SLOT } else { slot_of[t as usize] };
+                let [a, b, c] = adjacency.across(id as usize);
+                [slot(a), slot(b), slot(c), id]
             })
             .collect();
-        Self { across, slot_of }
+        Self { steps, slot_of }
     }
 }
 
@@ -475,18 +474,19 @@ mod tests {
     fn a_walk_finds_a_triangle_on_the_pixel_s_ray_never_beyond_its_first_hit() {
         let mesh = height_field(40);
         let scene = Scene::new(&mesh).unwrap();
-        let view = View::new(DVec3::new(19.5, 19.5, 30.0), DVec3::NEG_Z, DVec3::Y, 60.0, 48, 48).unwrap();
-        let ids = crate::cast(&scene, &view);
+        let view =
+            crate::View::new(DVec3::new(19.5, 19.5, 30.0), DVec3::NEG_Z, DVec3::Y, 60.0, 48, 48).unwrap();
+        let (ids, rays) = (crate::cast(&scene, &view), view.rays());
         // A triangle under the camera, 1 mm² of the 34 × 34 mm² in view.
         let start = 2 * (19 * 39 + 19);
         let (mut found, mut by_one_step) = (0, 0);
         for (y, x) in (0..48).flat_map(|y| (0..48).map(move |x| (y, x))) {
             let first = ids.hit(x, y).unwrap();
-            if let Some((t, depth)) = scene.walk_pixel(&view, x, y, start, 200) {
+            if let Some((t, depth)) = scene.walk_pixel(&rays, x, y, start, 200) {
                 assert!(first.depth_mm <= depth, "pixel ({x}, {y}): {t} at {depth}, first hit {first:?}");
                 found += usize::from(t == first.triangle);
             }
-            if let Some((t, _)) = scene.walk_pixel(&view, x, y, start, 1) {
+            if let Some((t, _)) = scene.walk_pixel(&rays, x, y, start, 1) {
                 assert_eq!(t, start);
                 by_one_step += 1;
             }
@@ -494,9 +494,9 @@ mod tests {
         assert!(found > 48 * 48 * 9 / 10, "{found} of {} pixels", 48 * 48);
         eprintln!("{found} pixels found by long walks, {by_one_step} by one step");
         assert!((1..10).contains(&by_one_step), "{by_one_step}");
-        assert_eq!(scene.walk_pixel(&view, 48, 0, start, 200), None, "outside the image");
+        assert_eq!(scene.walk_pixel(&rays, 48, 0, start, 200), None, "outside the image");
         assert_eq!(
-            scene.walk_pixel(&view, 0, 0, mesh.triangle_count() as u32, 200),
+            scene.walk_pixel(&rays, 0, 0, mesh.triangle_count() as u32, 200),
             None,
             "no such triangle"
         );

@@ -7,7 +7,7 @@ use flyover_mesh::SurfaceMesh;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::view::RayGrid;
+use crate::view::PixelRays;
 use crate::{IdBuffer, Image, NO_HIT, RenderError, RenderStats, Scene, View, cast};
 
 /// How a hit is lit and coloured.
@@ -137,7 +137,7 @@ pub fn shade(
 /// Everything one pixel's colour depends on.
 struct Shader<'a> {
     mesh: &'a SurfaceMesh,
-    rays: RayGrid,
+    rays: PixelRays,
     ids: &'a IdBuffer,
     params: &'a ShadeParams,
     colors: Option<&'a [[u8; 3]]>,

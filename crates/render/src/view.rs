@@ -167,9 +167,10 @@ impl View {
         self.width as usize * self.height as usize
     }
 
-    /// The ray generator of this view.
-    pub(crate) fn rays(&self) -> RayGrid {
-        RayGrid::new(self)
+    /// The view's pixel rays, with what they share worked out once: the rays every cast of the view
+    /// casts, bit for bit, and cheaper per pixel than [`View::ray_direction`].
+    pub fn rays(&self) -> PixelRays {
+        PixelRays::new(self)
     }
 
     /// The unit direction of the primary ray through the centre of pixel `(x, y)` (pixels beyond the
@@ -235,15 +236,15 @@ impl Frame {
 }
 
 /// The per-view constants of ray generation, computed once per view rather than once per pixel: the
-/// camera frame and the offset of every image column and row.
+/// camera frame and the offset of every image column and row ([`View::rays`]).
 #[derive(Clone, Debug)]
-pub(crate) struct RayGrid {
+pub struct PixelRays {
     frame: Frame,
     columns: Vec<f64>,
     rows: Vec<f64>,
 }
 
-impl RayGrid {
+impl PixelRays {
     fn new(view: &View) -> Self {
         let frame = Frame::new(view);
         let columns = (0..view.width).map(|x| frame.column(x)).collect();
@@ -252,7 +253,7 @@ impl RayGrid {
     }
 
     /// The camera centre every ray starts from, mm.
-    pub(crate) fn origin(&self) -> DVec3 {
+    pub fn origin(&self) -> DVec3 {
         self.frame.origin
     }
 
@@ -266,12 +267,21 @@ impl RayGrid {
         self.rows[y as usize]
     }
 
-    /// Unit direction through the centre of pixel `(x, y)`.
-    pub(crate) fn direction(&self, x: u32, y: u32) -> DVec3 {
+    /// Unit direction through the centre of pixel `(x, y)`, bit for bit [`View::ray_direction`]'s.
+    ///
+    /// # Panics
+    /// If the pixel is outside the image.
+    pub fn direction(&self, x: u32, y: u32) -> DVec3 {
         DVec3::from(self.direction_at(self.column(x), self.row(y)))
     }
 
-    /// Unit direction for a column offset `a` and a row offset `b` (see [`RayGrid::column`], [`RayGrid::row`]).
+    /// [`PixelRays::direction`], `None` for a pixel outside the image.
+    pub(crate) fn direction_of(&self, x: u32, y: u32) -> Option<DVec3> {
+        let (a, b) = (self.columns.get(x as usize)?, self.rows.get(y as usize)?);
+        Some(DVec3::from(self.direction_at(*a, *b)))
+    }
+
+    /// Unit direction for a column offset `a` and a row offset `b` (see [`PixelRays::column`], [`PixelRays::row`]).
     #[inline(always)]
     pub(crate) fn direction_at(&self, a: f64, b: f64) -> [f64; 3] {
         self.frame.direction_at(a, b)
