@@ -5,8 +5,10 @@
 //! this stage).
 //! Produces: [`DistanceField`] (exact Euclidean distance to the wall, mm, on the lumen's bounding box) via
 //! [`distance_field`], and [`Centerline`] (equally spaced points with tangent, arc length, distance to the
-//! wall and 1 cm segment label) via [`extract_centerline`]. Exports: [`save_csv`], [`save_markups`]
-//! (3D Slicer curve); golden-file text: [`summary`], [`distance_summary`]; accuracy: [`error_vs_truth`].
+//! wall and 1 cm segment label) via [`extract_centerline`]; [`PointIndex`] and [`CellCache`], the
+//! nearest centerline point to a place (rings' labels, coverage's arc positions). Exports: [`save_csv`],
+//! [`save_markups`] (3D Slicer curve); golden-file text: [`summary`], [`distance_summary`]; accuracy:
+//! [`error_vs_truth`].
 //!
 //! ```
 //! use flyover_centerline::{distance_field, extract_centerline, CenterlineParams};
@@ -36,6 +38,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod cells;
 mod centerline;
 mod curve;
 mod distance;
@@ -44,12 +47,14 @@ mod error;
 mod export;
 mod grid;
 mod march;
+mod nearest;
 mod passes;
 mod path;
 mod radix;
 mod report;
 mod sparse;
 
+pub use cells::CellCache;
 pub use centerline::{
     Centerline, CenterlineParams, CenterlinePoint, Endpoints, extract_centerline, march_grid_dims,
 };
@@ -59,4 +64,5 @@ pub use export::{
     CSV_HEADER, MARKUPS_CONTROL_POINT_SPACING_MM, MARKUPS_SCHEMA, save_csv, save_markups, write_csv,
     write_markups,
 };
+pub use nearest::{Found, PointIndex};
 pub use report::{TruthComparison, distance_summary, error_vs_truth, summary};

@@ -29,6 +29,12 @@ pub enum CoverageError {
         /// The most allowed.
         limit: u64,
     },
+    /// A centerline of more points than a `u32` can number.
+    #[error("centerline of {points} points: arc positions number them in 32 bits")]
+    CenterlineTooLong {
+        /// Its points.
+        points: usize,
+    },
     /// A navigation without a single view.
     #[error("navigation has {passes} pass(es) and no view: nothing can be seen")]
     NoViews {

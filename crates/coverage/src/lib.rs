@@ -137,7 +137,6 @@ mod scan;
 mod surface;
 #[cfg(test)]
 mod testing;
-mod tree;
 
 pub use coverage::{ArcBin, Coverage, Method, agreement_pp, measure_coverage};
 pub use error::CoverageError;

@@ -1,14 +1,13 @@
 //! `Surface`: the whole lumen surface prepared once for every navigation — its samples, their grid, each
 //! triangle's area and arc position along the centerline.
 
-use flyover_centerline::Centerline;
+use flyover_centerline::{CellCache, Centerline, PointIndex};
 use flyover_mesh::SurfaceMesh;
 use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::grid::PointGrid;
 use crate::samples::{Samples, triangle_area};
-use crate::tree::PointTree;
 use crate::{CoverageError, CoverageParams};
 
 /// Cell side of the sample grid, mm: about a fold's spacing, so a view's reach spans tens of cells.
@@ -39,7 +38,7 @@ impl<'m> Surface<'m> {
     ) -> Result<Self, CoverageError> {
         params.validate()?;
         // Sampling and its grid are serial; the triangles' areas and arc positions are made beside them.
-        let (sampled, (areas, arcs, triangle_arc_mm)) = rayon::join(
+        let (sampled, located) = rayon::join(
             || {
                 let samples = Samples::new(mesh, params.sample_area_mm2)?;
                 let grid = PointGrid::new(samples.positions(), SAMPLE_CELL_MM);
@@ -47,15 +46,12 @@ impl<'m> Surface<'m> {
             },
             || {
                 let areas: Vec<f64> = (0..mesh.triangle_count()).map(|t| triangle_area(mesh, t)).collect();
-                let arcs = ArcLocator::new(centerline);
-                let triangle_arc_mm = (0..mesh.triangle_count())
-                    .into_par_iter()
-                    .map(|t| arcs.arc_mm(centroid(mesh, t)))
-                    .collect();
-                (areas, arcs, triangle_arc_mm)
+                let arcs = ArcLocator::new(centerline)?;
+                let triangle_arc_mm = arcs.of_triangles(mesh);
+                Ok::<_, CoverageError>((areas, arcs, triangle_arc_mm))
             },
         );
-        let (samples, grid) = sampled?;
+        let ((samples, grid), (areas, arcs, triangle_arc_mm)) = (sampled?, located?);
         let total_area_mm2 = areas.iter().sum();
         Ok(Self { mesh, params: *params, samples, grid, areas, total_area_mm2, arcs, triangle_arc_mm })
     }
@@ -120,24 +116,41 @@ pub(crate) fn centroid(mesh: &SurfaceMesh, t: usize) -> DVec3 {
     (a + b + c) / 3.0
 }
 
-/// Nearest-centerline-point lookup of arc positions.
+/// Arc positions, those of the nearest centerline points.
 #[derive(Debug)]
 struct ArcLocator {
     arcs: Vec<f64>,
-    tree: PointTree,
+    index: PointIndex,
     range: (f64, f64),
 }
 
+/// Triangles whose nearest points one [`CellCache`] finds: consecutive triangles (in marching order, near
+/// each other) share its cubes.
+const CHUNK_TRIANGLES: usize = 16_384;
+
 impl ArcLocator {
-    fn new(centerline: &Centerline) -> Self {
-        let points: Vec<DVec3> = centerline.points().iter().map(|p| p.position_mm).collect();
+    fn new(centerline: &Centerline) -> Result<Self, CoverageError> {
+        let index = PointIndex::of(centerline)
+            .ok_or(CoverageError::CenterlineTooLong { points: centerline.len() })?;
         let arcs: Vec<f64> = centerline.points().iter().map(|p| p.arc_mm).collect();
         // A centerline has at least two points with increasing arcs.
         let range = (arcs[0], arcs[arcs.len() - 1]);
-        Self { arcs, tree: PointTree::new(&points), range }
+        Ok(Self { arcs, index, range })
     }
 
     fn arc_mm(&self, p: DVec3) -> f64 {
-        self.arcs[self.tree.nearest(p) as usize]
+        self.arcs[self.index.nearest(p, 0).point as usize]
+    }
+
+    /// The arc position of every triangle's centroid, in parallel over chunks of triangles.
+    fn of_triangles(&self, mesh: &SurfaceMesh) -> Vec<f64> {
+        let mut arcs = vec![0.0; mesh.triangle_count()];
+        arcs.par_chunks_mut(CHUNK_TRIANGLES).enumerate().for_each(|(chunk, out)| {
+            let mut cells = CellCache::new(&self.index);
+            for (i, arc) in out.iter_mut().enumerate() {
+                *arc = self.arcs[cells.nearest(centroid(mesh, chunk * CHUNK_TRIANGLES + i)).point as usize];
+            }
+        });
+        arcs
     }
 }

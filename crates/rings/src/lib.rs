@@ -4,9 +4,9 @@
 //! ([`flyover_centerline::Centerline`], whose points carry the segment labels of Eq. 1) and the lumen's
 //! [`flyover_centerline::DistanceField`]. Produces: [`Rings`] via [`assign_rings`]: for each triangle the
 //! centerline point nearest to its centroid (Eq. 2; exact, through per-cube candidate lists over a
-//! bounding-box hierarchy of the points instead of the paper's scan over all of them) and that point's
-//! segment label, plus a table of rings (centerline points, triangles, area, and whether each is one
-//! connected band).
+//! bounding-box hierarchy of the points, [`flyover_centerline::PointIndex`], instead of the paper's scan
+//! over all of them) and that point's segment label, plus a table of rings (centerline points, triangles,
+//! area, and whether each is one connected band).
 //!
 //! Where two passages of the colon come close (loops side by side in the sigmoid, the legs of a
 //! flexure), the nearest point can lie in the other passage, behind the wall. The guard ([`RingParams`])
@@ -48,9 +48,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-mod cells;
 mod export;
-mod index;
 mod passages;
 mod report;
 mod rings;

@@ -8,7 +8,7 @@ use std::ops::Range;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::index::{Found, PointIndex};
+use flyover_centerline::{Found, PointIndex};
 
 /// Two valleys of a distance profile are told apart only if it rises at least this much between them,
 /// mm: the wiggle of an extracted centerline stays well below it, the bend of a hairpin far above.
@@ -87,7 +87,7 @@ mod tests {
     use super::*;
 
     fn around(points: &[DVec3], q: DVec3, radius: f64) -> Vec<Passage> {
-        let index = PointIndex::new(points.to_vec());
+        let index = PointIndex::new(points.to_vec()).expect("points");
         let mut found = Vec::new();
         index.within(q, radius, &mut found);
         let mut out = Vec::new();
@@ -135,7 +135,7 @@ mod tests {
                 if i < 100 { DVec3::new(0.0, 0.0, i as f64) } else { DVec3::new(30.0, 0.0, (199 - i) as f64) }
             })
             .collect();
-        let index = PointIndex::new(points);
+        let index = PointIndex::new(points).expect("points");
         let mut farthest = vec![5.0; 200];
         farthest[7] = f64::NEG_INFINITY;
         // 2 · 5 + 10 = 20 mm: the legs 30 mm apart stay out of each other's reach...

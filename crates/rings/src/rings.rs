@@ -9,10 +9,9 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cells::CellCache;
-use crate::index::{Found, PointIndex};
 use crate::passages::{Passage, other_passages, passages};
 use crate::sight::Sight;
+use flyover_centerline::{CellCache, Found, PointIndex};
 
 /// Parameters of [`assign_rings`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -224,10 +223,9 @@ pub fn assign_rings(
     params: &RingParams,
 ) -> Result<Rings, RingsError> {
     params.validate()?;
-    if u32::try_from(centerline.len()).is_err() {
+    let Some(index) = PointIndex::of(centerline) else {
         return Err(RingsError::CenterlineTooLong(centerline.len()));
-    }
-    let index = PointIndex::new(centerline.points().iter().map(|p| p.position_mm).collect());
+    };
     let centroid = |t: usize| mesh.corners(t).into_iter().sum::<DVec3>() / 3.0;
     let mut nearest = vec![Found { distance2: 0.0, point: 0 }; mesh.triangle_count()];
     // Chunks of consecutive triangles (marching order: near each other), each with its own cache of

@@ -9,22 +9,27 @@
 
 use glam::DVec3;
 
+use crate::Centerline;
+
 /// Points per leaf box.
 const LEAF: usize = 4;
 
 /// The nearest points of a centerline, by Euclidean distance.
-pub(crate) struct PointIndex {
+#[derive(Clone, Debug)]
+pub struct PointIndex {
     points: Vec<DVec3>,
     /// Root first; children follow their parent's subtree in depth-first order.
     nodes: Vec<Node>,
 }
 
+#[derive(Clone, Debug)]
 struct Node {
     lo: DVec3,
     hi: DVec3,
     kind: Kind,
 }
 
+#[derive(Clone, Debug)]
 enum Kind {
     /// Points `start..end`.
     Leaf { start: u32, end: u32 },
@@ -35,9 +40,11 @@ enum Kind {
 /// A point found, with its squared distance, ordered by distance and then by index (so ties resolve the
 /// same way whatever the search order).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Found {
-    pub(crate) distance2: f64,
-    pub(crate) point: u32,
+pub struct Found {
+    /// Squared distance from the query, mm².
+    pub distance2: f64,
+    /// The point's index.
+    pub point: u32,
 }
 
 impl Found {
@@ -47,21 +54,30 @@ impl Found {
 }
 
 impl PointIndex {
-    /// Builds the hierarchy; `points` must not be empty and must hold fewer than 2³² points.
-    pub(crate) fn new(points: Vec<DVec3>) -> Self {
+    /// The hierarchy over `points`; `None` when there are none, or 2³² or more (indices are `u32`).
+    pub fn new(points: Vec<DVec3>) -> Option<Self> {
+        if points.is_empty() || u32::try_from(points.len()).is_err() {
+            return None;
+        }
         let mut nodes = Vec::with_capacity(2 * points.len().div_ceil(LEAF));
         build(&points, 0, points.len(), &mut nodes);
-        Self { points, nodes }
+        Some(Self { points, nodes })
+    }
+
+    /// The hierarchy over a centerline's points (point `i` its `i`-th); `None` only for a centerline of
+    /// 2³² points or more.
+    pub fn of(centerline: &Centerline) -> Option<Self> {
+        Self::new(centerline.points().iter().map(|p| p.position_mm).collect())
     }
 
     /// Position of point `point`.
-    pub(crate) fn position(&self, point: u32) -> DVec3 {
+    pub fn position(&self, point: u32) -> DVec3 {
         self.points[point as usize]
     }
 
     /// The nearest point to `q` (the lowest index among equally near ones). `hint`, any point index, only
     /// speeds the search up.
-    pub(crate) fn nearest(&self, q: DVec3, hint: u32) -> Found {
+    pub fn nearest(&self, q: DVec3, hint: u32) -> Found {
         let mut best = Found { distance2: self.points[hint as usize].distance_squared(q), point: hint };
         let mut stack = [0u32; 64];
         let mut depth = 1;
@@ -101,7 +117,7 @@ impl PointIndex {
     }
 
     /// Every point within `radius` of `q`, in index order (the leaves are visited left to right).
-    pub(crate) fn within(&self, q: DVec3, radius: f64, out: &mut Vec<Found>) {
+    pub fn within(&self, q: DVec3, radius: f64, out: &mut Vec<Found>) {
         out.clear();
         let radius2 = radius * radius;
         let mut stack = vec![0u32];
@@ -191,7 +207,7 @@ mod tests {
     #[test]
     fn nearest_matches_brute_force_including_ties() {
         let points = cloud();
-        let index = PointIndex::new(points.clone());
+        let index = PointIndex::new(points.clone()).expect("points");
         for q in queries().chain([points[10], points[200]]) {
             for hint in [0, 10, 150, 301] {
                 assert_eq!(index.nearest(q, hint), brute(&points, q), "{q:?} from {hint}");
@@ -202,7 +218,7 @@ mod tests {
     #[test]
     fn within_lists_every_point_in_the_ball_in_index_order() {
         let points = cloud();
-        let index = PointIndex::new(points.clone());
+        let index = PointIndex::new(points.clone()).expect("points");
         let mut out = Vec::new();
         for q in queries() {
             index.within(q, 12.0, &mut out);
@@ -214,7 +230,12 @@ mod tests {
 
     #[test]
     fn a_single_point_is_its_own_tree() {
-        let index = PointIndex::new(vec![DVec3::ONE]);
+        let index = PointIndex::new(vec![DVec3::ONE]).expect("points");
         assert_eq!(index.nearest(DVec3::ZERO, 0), Found { distance2: 3.0, point: 0 });
+    }
+
+    #[test]
+    fn no_points_make_no_index() {
+        assert!(PointIndex::new(Vec::new()).is_none());
     }
 }

@@ -15,7 +15,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 
 use glam::DVec3;
 
-use crate::index::{Found, PointIndex};
+use crate::nearest::{Found, PointIndex};
 
 /// Edge of the cubes, mm: a clinical mesh puts a few dozen triangles in each.
 pub(crate) const CELL_MM: f64 = 4.0;
@@ -39,7 +39,8 @@ struct Cell {
 }
 
 /// A cache of candidate lists, for one run of spatially coherent queries (one chunk of triangles).
-pub(crate) struct CellCache<'a> {
+#[derive(Debug)]
+pub struct CellCache<'a> {
     index: &'a PointIndex,
     cells: HashMap<u64, Cell, BuildHasherDefault<CellHasher>>,
     /// Candidate coordinates relative to their cube's centre, one column per axis, cube after cube.
@@ -54,7 +55,7 @@ pub(crate) struct CellCache<'a> {
 
 impl<'a> CellCache<'a> {
     /// An empty cache over `index`.
-    pub(crate) fn new(index: &'a PointIndex) -> Self {
+    pub fn new(index: &'a PointIndex) -> Self {
         Self {
             index,
             cells: HashMap::default(),
@@ -69,7 +70,7 @@ impl<'a> CellCache<'a> {
     }
 
     /// The nearest point to `q`, exactly as [`PointIndex::nearest`] finds it (lowest index on ties).
-    pub(crate) fn nearest(&mut self, q: DVec3) -> Found {
+    pub fn nearest(&mut self, q: DVec3) -> Found {
         let cell = self.cell(q);
         let range = cell.start as usize..cell.end as usize;
         let r = (q - cell.centre).as_vec3();
@@ -195,7 +196,7 @@ mod tests {
             })
             .collect();
         points.extend([points[40], points[41], points[300]]);
-        let index = PointIndex::new(points.clone());
+        let index = PointIndex::new(points.clone()).expect("points");
         let mut cache = CellCache::new(&index);
         for i in 0..6000 {
             let p = points[(i * 7) % points.len()];
