@@ -83,7 +83,7 @@ fn report_html_is_one_self_contained_page_with_every_section() {
     let navigations = attributes(&html, "path class=\"profile\"", "data-navigation");
     assert_eq!(
         navigations,
-        ["flyover", "flyover_90", "flythrough_antegrade", "flythrough_retrograde", "flythrough_both"]
+        ["flyover", "flyover_0_90", "flythrough_antegrade", "flythrough_retrograde", "flythrough_both"]
     );
     for d in attributes(&html, "path class=\"profile\"", "d") {
         assert!(d.starts_with('M') && d.matches('L').count() > 10, "a line along the colon: {d}");

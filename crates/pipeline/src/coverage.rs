@@ -44,12 +44,13 @@ impl Default for CoverageStageParams {
 
 /// The navigations an [`ArcProfile`] can be of, in the order the stage gives them.
 pub(crate) const PROFILE_NAVIGATIONS: [&str; 5] =
-    ["flyover", "flyover_90", "flythrough_antegrade", "flythrough_retrograde", "flythrough_both"];
+    ["flyover", "flyover_0_90", "flythrough_antegrade", "flythrough_retrograde", "flythrough_both"];
 
 /// Coverage along the centerline for one navigation, for plots.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ArcProfile {
-    /// `flyover`, `flyover_90`, `flythrough_antegrade`, `flythrough_retrograde` or `flythrough_both`.
+    /// `flyover`, `flyover_0_90` (both split orientations together), `flythrough_antegrade`,
+    /// `flythrough_retrograde` or `flythrough_both`.
     pub navigation: &'static str,
     /// The bins, rectum first.
     pub bins: Vec<ArcBin>,
@@ -98,7 +99,8 @@ pub(crate) struct CoverageInputs<'a> {
 
 /// Measures every navigation. The fly-over's retrograde flight has the same cameras as its antegrade one,
 /// visited in reverse, so its coverage is the same measurement; the 90° repeat splits and places cameras
-/// anew.
+/// anew, and is measured only as what both split orientations see together (the report's
+/// `flyover_union_0_90` and the `flyover_0_90` profile).
 pub(crate) fn measure(
     inputs: &CoverageInputs<'_>,
     params: &CoverageStageParams,
@@ -120,15 +122,14 @@ pub(crate) fn measure(
         let all = checked.extended(&[Pass::whole(whole, &other_views)])?;
         Ok::<_, flyover_coverage::CoverageError>((checked, all))
     };
-    let flyover = || measure_fly_over(&surface, inputs.halves, &inputs.scenes.halves, inputs.fly_over, side);
-    // All four navigations at once: each one's views run in parallel, but its last views, and the 90°
+    // All navigations at once: each one's views run in parallel, but its last views, and the 90°
     // repeat's largely serial split, cameras and scenes, would leave a core idle if they ran in turn.
-    let ((antegrade, retrograde), (flyover, flyover_90)) = rayon::join(
+    let ((antegrade, retrograde), flyovers) = rayon::join(
         || rayon::join(antegrade, || through(&retro_views)),
-        || rayon::join(flyover, || turned_fly_over(inputs, &surface, side)),
+        || both_fly_overs(inputs, &surface, side),
     );
     let ((checked, antegrade), retrograde) = (antegrade?, retrograde?);
-    let (flyover, flyover_90) = (flyover?, flyover_90?);
+    let (flyover, flyover_union) = flyovers?;
     let cross_check = Instant::now();
     let by_rays = measure_coverage(&surface, &[Pass::whole(whole, &checked_views)], Method::Rays)?;
     let methods_agree_pp = agreement_pp(&checked, &by_rays)?;
@@ -140,10 +141,9 @@ pub(crate) fn measure(
             .collect()
     });
     let both_through = antegrade.union(&retrograde)?;
-    let flyover_union = flyover.union(&flyover_90)?;
     let profiles = PROFILE_NAVIGATIONS
         .into_iter()
-        .zip([&flyover, &flyover_90, &antegrade, &retrograde, &both_through])
+        .zip([&flyover, &flyover_union, &antegrade, &retrograde, &both_through])
         .map(|(navigation, c)| Ok(ArcProfile { navigation, bins: c.along_centerline(params.arc_bin_mm)? }))
         .collect::<Result<_, PipelineError>>()?;
     let report = coverage_report(&ReportInputs {
@@ -167,38 +167,62 @@ pub(crate) fn measure(
     })
 }
 
-/// The fly-over repeated with the split turned by 90° from the pipeline's: split, cameras over its
-/// halves, their scenes, and its coverage.
-fn turned_fly_over<'s>(
+/// The fly-over at the pipeline's split, and what it and its repeat with the split turned by 90° saw
+/// together. The repeat is measured on top of the first fly-over, so its views skip what that one saw
+/// (some 99 % of the surface) and cost only the rest; the union is exactly that of the two measured apart.
+/// Its split and cameras are made while the first fly-over is measured.
+fn both_fly_overs<'s>(
     inputs: &CoverageInputs<'_>,
     surface: &'s Surface<'s>,
     side: u32,
-) -> Result<Coverage<'s>, PipelineError> {
-    let turned = SplitParams { angle_deg: inputs.split.angle_deg + 90.0, ..*inputs.split };
-    let halves = flyover_split::split(inputs.mesh, inputs.centerline, inputs.rings, &turned)?;
-    let cameras = flyover_camera::fly_over(inputs.centerline, &halves, inputs.rings, inputs.fly_over_params)?;
+) -> Result<(Coverage<'s>, Coverage<'s>), PipelineError> {
+    let turn = || {
+        let turned = SplitParams { angle_deg: inputs.split.angle_deg + 90.0, ..*inputs.split };
+        let halves = flyover_split::split(inputs.mesh, inputs.centerline, inputs.rings, &turned)?;
+        let cameras =
+            flyover_camera::fly_over(inputs.centerline, &halves, inputs.rings, inputs.fly_over_params)?;
+        Ok::<_, PipelineError>((halves, cameras))
+    };
+    let first = || {
+        let passes = FlyOverPasses::new(inputs.halves, &inputs.scenes.halves, inputs.fly_over, side)?;
+        Ok::<_, PipelineError>(measure_coverage(surface, &passes.passes(), Method::IdBuffer)?)
+    };
+    let (flyover, turned) = rayon::join(first, turn);
+    let (flyover, (halves, cameras)) = (flyover?, turned?);
     let scene_of = |half: usize| Scene::new(halves.halves()[half].mesh());
-    let (first, second) = rayon::join(|| scene_of(0), || scene_of(1));
-    measure_fly_over(surface, &halves, &[first?, second?], &cameras, side)
+    let (scene_1, scene_2) = rayon::join(|| scene_of(0), || scene_of(1));
+    let scenes = [scene_1?, scene_2?];
+    let both = flyover.extended(&FlyOverPasses::new(&halves, &scenes, &cameras, side)?.passes())?;
+    Ok((flyover, both))
 }
 
-/// A fly-over's coverage: each half's views cast against that half only.
-fn measure_fly_over<'s>(
-    surface: &'s Surface<'s>,
-    halves: &Halves,
-    scenes: &[Scene<'_>; 2],
-    path: &CameraPath,
-    side: u32,
-) -> Result<Coverage<'s>, PipelineError> {
-    let [h1, h2] = halves.halves();
-    let views_of_half =
-        |half: u8| views_of(path.frames().iter().filter(|f| f.view == Shows::FlyOver { half }), side, side);
-    let views = [views_of_half(1)?, views_of_half(2)?];
-    let passes = [
-        Pass::part(&scenes[0], h1.source_triangles(), &views[0]),
-        Pass::part(&scenes[1], h2.source_triangles(), &views[1]),
-    ];
-    Ok(measure_coverage(surface, &passes, Method::IdBuffer)?)
+/// A fly-over's views, each half's to be cast against that half only.
+struct FlyOverPasses<'a> {
+    halves: &'a Halves,
+    scenes: &'a [Scene<'a>; 2],
+    views: [Vec<View>; 2],
+}
+
+impl<'a> FlyOverPasses<'a> {
+    fn new(
+        halves: &'a Halves,
+        scenes: &'a [Scene<'a>; 2],
+        path: &CameraPath,
+        side: u32,
+    ) -> Result<Self, PipelineError> {
+        let views_of_half = |half: u8| {
+            views_of(path.frames().iter().filter(|f| f.view == Shows::FlyOver { half }), side, side)
+        };
+        Ok(Self { halves, scenes, views: [views_of_half(1)?, views_of_half(2)?] })
+    }
+
+    fn passes(&self) -> [Pass<'_>; 2] {
+        let [h1, h2] = self.halves.halves();
+        [
+            Pass::part(&self.scenes[0], h1.source_triangles(), &self.views[0]),
+            Pass::part(&self.scenes[1], h2.source_triangles(), &self.views[1]),
+        ]
+    }
 }
 
 /// Every `stride`-th of `views` (the first among them), and the others.

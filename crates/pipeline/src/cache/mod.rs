@@ -32,7 +32,7 @@ pub const MAGIC: [u8; 8] = *b"FLYCACHE";
 
 /// The entry format's version: part of every key too, so entries of another version are never read as
 /// this one's. Raise it whenever the payload layout or a stage's meaning changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// A stage name is at most this long.
 const MAX_STAGE_NAME: usize = 32;
