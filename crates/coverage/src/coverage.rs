@@ -79,7 +79,7 @@ fn measure(
     let indexes = passes
         .iter()
         .enumerate()
-        .map(|(i, pass)| PassIndex::new(surface, pass, i))
+        .map(|(i, pass)| PassIndex::of(surface, pass, i))
         .collect::<Result<Vec<_>, _>>()?;
     let params = surface.params();
     let (footprint, tolerance) = (params.max_footprint_mm2, params.occlusion_tolerance_mm);

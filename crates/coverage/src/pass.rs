@@ -2,9 +2,16 @@
 //! of a fly-over with its map to whole-surface triangles) and the views cast against it — and the
 //! per-pass index that ties the part's triangles to the whole surface's samples.
 
+use std::borrow::Cow;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use flyover_mesh::SurfaceMesh;
 use flyover_render::{Scene, View};
 use glam::DVec3;
+use rayon::prelude::*;
 
+use crate::grid::PointGrid;
+use crate::samples::Samples;
 use crate::{CoverageError, Surface};
 
 /// A sample no triangle of the pass holds.
@@ -59,6 +66,7 @@ impl<'a> Pass<'a> {
 
 /// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample and
 /// its unit normal, and per cluster of the sample grid the cone of its samples' normals.
+#[derive(Clone, Debug)]
 pub(crate) struct PassIndex {
     /// Per whole-surface sample, in the order of the sample grid (a scan reads them in sequence): the
     /// pass triangle holding it, or [`NOT_IN_PASS`]; and that triangle's unit normal.
@@ -82,12 +90,15 @@ const CONE_SLACK: f64 = 1e-9;
 
 impl PassIndex {
     /// Checks the pass against the surface and indexes it. `pass` is its position, for error messages.
-    pub(crate) fn new(surface: &Surface<'_>, pass: &Pass<'_>, index: usize) -> Result<Self, CoverageError> {
+    /// A pass over the whole surface gets the surface's own index, made once for all of them.
+    pub(crate) fn of<'s>(
+        surface: &'s Surface<'_>,
+        pass: &Pass<'_>,
+        index: usize,
+    ) -> Result<Cow<'s, Self>, CoverageError> {
         let mesh = pass.scene.mesh();
         let whole = surface.mesh().triangle_count();
-        let samples = surface.samples();
-        let mut owner = vec![NOT_IN_PASS; samples.len()];
-        match pass.to_whole {
+        let owner = match pass.to_whole {
             None => {
                 // The same mesh, as it nearly always is, needs no comparison of its megabytes of data.
                 if !std::ptr::eq(mesh, surface.mesh()) && mesh != surface.mesh() {
@@ -97,11 +108,7 @@ impl PassIndex {
                         surface_triangles: whole,
                     });
                 }
-                for t in 0..whole {
-                    for s in samples.of_triangle(t) {
-                        owner[s as usize] = t as u32;
-                    }
-                }
+                return Ok(Cow::Borrowed(surface.whole_index()));
             }
             Some(map) => {
                 if map.len() != mesh.triangle_count() {
@@ -114,24 +121,32 @@ impl PassIndex {
                 if let Some((triangle, &id)) = map.iter().enumerate().find(|&(_, &id)| id as usize >= whole) {
                     return Err(CoverageError::MapOutOfRange { pass: index, triangle, id, whole });
                 }
-                for (t, &id) in map.iter().enumerate() {
-                    let corners = mesh.corners(t);
-                    for s in samples.of_triangle(id as usize) {
-                        if owner[s as usize] == NOT_IN_PASS && contains(corners, samples.position(s)) {
-                            owner[s as usize] = t as u32;
-                        }
-                    }
-                }
+                part_owners(surface, mesh, map)
             }
-        }
-        let unit: Vec<DVec3> =
-            (0..mesh.triangle_count()).map(|t| mesh.face_area_vector(t).normalize_or_zero()).collect();
+        };
+        Ok(Cow::Owned(Self::of_owners(surface.grid(), mesh, &owner)))
+    }
+
+    /// The index of the whole surface `mesh`, sampled by `samples` in `grid`, as a pass of its own (see
+    /// [`Surface::whole_index`]).
+    pub(crate) fn whole(mesh: &SurfaceMesh, samples: &Samples, grid: &PointGrid) -> Self {
+        Self::of_owners(grid, mesh, &whole_owners(mesh, samples))
+    }
+
+    /// The index of a pass over `mesh` whose triangle `owner[s]` holds sample `s` of `grid`.
+    fn of_owners(grid: &PointGrid, mesh: &SurfaceMesh, owner: &[u32]) -> Self {
+        let unit: Vec<DVec3> = (0..mesh.triangle_count())
+            .into_par_iter()
+            .map(|t| mesh.face_area_vector(t).normalize_or_zero())
+            .collect();
         // Both in the grid's order from here on.
-        let grid = surface.grid();
-        let owner: Vec<u32> = grid.ids().iter().map(|&s| owner[s as usize]).collect();
-        let normals: Vec<DVec3> =
-            owner.iter().map(|&t| if t == NOT_IN_PASS { DVec3::ZERO } else { unit[t as usize] }).collect();
+        let owner: Vec<u32> = grid.ids().par_iter().map(|&s| owner[s as usize]).collect();
+        let normals: Vec<DVec3> = owner
+            .par_iter()
+            .map(|&t| if t == NOT_IN_PASS { DVec3::ZERO } else { unit[t as usize] })
+            .collect();
         let cones = (0..grid.cluster_count())
+            .into_par_iter()
             .map(|k| {
                 let cluster = grid.cluster(k);
                 let at = cluster.first..cluster.first + cluster.ids.len();
@@ -139,7 +154,7 @@ impl PassIndex {
                 NormalCone::around(of_pass.filter(|n| *n != DVec3::ZERO))
             })
             .collect();
-        Ok(Self { owner, normals, cones })
+        Self { owner, normals, cones }
     }
 
     /// The cone of the normals of cluster `k`'s samples in the pass (degenerate triangles' left out), or
@@ -159,6 +174,32 @@ impl PassIndex {
     pub(crate) fn normal_at(&self, g: usize) -> DVec3 {
         self.normals[g]
     }
+}
+
+/// Per sample of the whole surface `mesh`, the triangle holding it.
+fn whole_owners(mesh: &SurfaceMesh, samples: &Samples) -> Vec<u32> {
+    (0..mesh.triangle_count())
+        .into_par_iter()
+        .flat_map_iter(|t| samples.of_triangle(t).map(move |_| t as u32))
+        .collect()
+}
+
+/// Per whole-surface sample, the part's first triangle (by index) that contains it, or [`NOT_IN_PASS`];
+/// `to_whole[t]` is the whole-surface triangle part triangle `t` comes from.
+fn part_owners(surface: &Surface<'_>, part: &SurfaceMesh, to_whole: &[u32]) -> Vec<u32> {
+    let samples = surface.samples();
+    let owner: Vec<AtomicU32> = (0..samples.len()).map(|_| AtomicU32::new(NOT_IN_PASS)).collect();
+    // Pieces of one triangle are checked on any thread, in any order: the lowest containing one wins,
+    // as NOT_IN_PASS is above every triangle index.
+    to_whole.par_iter().enumerate().for_each(|(t, &id)| {
+        let corners = part.corners(t);
+        for s in samples.of_triangle(id as usize) {
+            if contains(corners, samples.position(s)) {
+                owner[s as usize].fetch_min(t as u32, Ordering::Relaxed);
+            }
+        }
+    });
+    owner.into_iter().map(AtomicU32::into_inner).collect()
 }
 
 impl NormalCone {

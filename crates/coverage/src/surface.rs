@@ -7,6 +7,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::grid::PointGrid;
+use crate::pass::PassIndex;
 use crate::samples::{Samples, triangle_area};
 use crate::{CoverageError, CoverageParams};
 
@@ -21,6 +22,8 @@ pub struct Surface<'m> {
     params: CoverageParams,
     samples: Samples,
     grid: PointGrid,
+    /// The whole surface as a pass: every fly-through's, made once for all of them.
+    whole_index: PassIndex,
     areas: Vec<f64>,
     total_area_mm2: f64,
     arcs: ArcLocator,
@@ -37,12 +40,14 @@ impl<'m> Surface<'m> {
         params: &CoverageParams,
     ) -> Result<Self, CoverageError> {
         params.validate()?;
-        // Sampling and its grid are serial; the triangles' areas and arc positions are made beside them.
+        // Sampling and its grid are serial; the triangles' areas and arc positions are made beside them
+        // (the whole surface's pass index, in parallel, after the grid).
         let (sampled, located) = rayon::join(
             || {
                 let samples = Samples::new(mesh, params.sample_area_mm2)?;
                 let grid = PointGrid::new(samples.positions(), SAMPLE_CELL_MM);
-                Ok::<_, CoverageError>((samples, grid))
+                let whole_index = PassIndex::whole(mesh, &samples, &grid);
+                Ok::<_, CoverageError>((samples, grid, whole_index))
             },
             || {
                 let areas: Vec<f64> = (0..mesh.triangle_count()).map(|t| triangle_area(mesh, t)).collect();
@@ -51,9 +56,19 @@ impl<'m> Surface<'m> {
                 Ok::<_, CoverageError>((areas, arcs, triangle_arc_mm))
             },
         );
-        let ((samples, grid), (areas, arcs, triangle_arc_mm)) = (sampled?, located?);
+        let ((samples, grid, whole_index), (areas, arcs, triangle_arc_mm)) = (sampled?, located?);
         let total_area_mm2 = areas.iter().sum();
-        Ok(Self { mesh, params: *params, samples, grid, areas, total_area_mm2, arcs, triangle_arc_mm })
+        Ok(Self {
+            mesh,
+            params: *params,
+            samples,
+            grid,
+            whole_index,
+            areas,
+            total_area_mm2,
+            arcs,
+            triangle_arc_mm,
+        })
     }
 
     /// The whole surface's mesh.
@@ -102,6 +117,11 @@ impl<'m> Surface<'m> {
 
     pub(crate) fn grid(&self) -> &PointGrid {
         &self.grid
+    }
+
+    /// The whole surface as a pass of its own.
+    pub(crate) fn whole_index(&self) -> &PassIndex {
+        &self.whole_index
     }
 
     /// Triangles sharing an edge with triangle `t` (the mesh's own adjacency).

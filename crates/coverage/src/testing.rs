@@ -47,7 +47,7 @@ pub(crate) fn each_view(
     mut check: impl FnMut(usize, &Pass<'_>, &PassIndex, &Camera),
 ) {
     for (i, pass) in passes.iter().enumerate() {
-        let index = PassIndex::new(surface, pass, i).unwrap();
+        let index = PassIndex::of(surface, pass, i).unwrap();
         for view in pass.views() {
             check(i, pass, &index, &Camera::new(view, params.max_footprint_mm2));
         }
