@@ -1,5 +1,6 @@
-//! `Surface`: the whole lumen surface prepared once for every navigation — its samples, their grid, each
-//! triangle's area and arc position along the centerline.
+//! `Surface`: the whole lumen surface prepared once for every navigation — its samples, their grid, its
+//! index as a pass of its own (every fly-through's), each triangle's area and arc position along the
+//! centerline.
 
 use flyover_centerline::{CellCache, Centerline, PointIndex};
 use flyover_mesh::SurfaceMesh;
