@@ -1,5 +1,5 @@
 //! `CellCache`: exact nearest centerline points for many nearby queries, through candidate lists per cube
-//! of space. A million centroids on the colon wall fall into some ten thousand cubes; each cube asks
+//! of space, and [`PointIndex::nearest_to_each`], which runs the caches over many places in parallel. A million centroids on the colon wall fall into some ten thousand cubes; each cube asks
 //! [`PointIndex`] once, and each centroid then scans a couple of dozen candidates.
 //!
 //! Why a list is complete: with `x` the cube's centre, `h` its half-diagonal and `d` the distance from `x`
@@ -14,6 +14,7 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::nearest::{Found, PointIndex};
 
@@ -38,9 +39,30 @@ struct Cell {
     centre: DVec3,
 }
 
+/// Places per cache in [`PointIndex::nearest_to_each`]: consecutive places (a mesh's triangles in marching
+/// order) lie near each other and share its cubes.
+const CHUNK_PLACES: usize = 16_384;
+
+impl PointIndex {
+    /// The nearest point to each of `count` places, `place(i)` the `i`-th, exactly as
+    /// [`PointIndex::nearest`] finds it: in parallel over runs of consecutive places, each run through its
+    /// own cache of cubes, so that places near their neighbours in order (a mesh's triangle centroids)
+    /// share candidate lists.
+    pub fn nearest_to_each(&self, count: usize, place: impl Fn(usize) -> DVec3 + Sync) -> Vec<Found> {
+        let mut nearest = vec![Found { distance2: 0.0, point: 0 }; count];
+        nearest.par_chunks_mut(CHUNK_PLACES).enumerate().for_each(|(chunk, out)| {
+            let mut cells = CellCache::new(self);
+            for (n, found) in out.iter_mut().enumerate() {
+                *found = cells.nearest(place(chunk * CHUNK_PLACES + n));
+            }
+        });
+        nearest
+    }
+}
+
 /// A cache of candidate lists, for one run of spatially coherent queries (one chunk of triangles).
 #[derive(Debug)]
-pub struct CellCache<'a> {
+pub(crate) struct CellCache<'a> {
     index: &'a PointIndex,
     cells: HashMap<u64, Cell, BuildHasherDefault<CellHasher>>,
     /// Candidate coordinates relative to their cube's centre, one column per axis, cube after cube.
@@ -55,7 +77,7 @@ pub struct CellCache<'a> {
 
 impl<'a> CellCache<'a> {
     /// An empty cache over `index`.
-    pub fn new(index: &'a PointIndex) -> Self {
+    pub(crate) fn new(index: &'a PointIndex) -> Self {
         Self {
             index,
             cells: HashMap::default(),
@@ -70,7 +92,7 @@ impl<'a> CellCache<'a> {
     }
 
     /// The nearest point to `q`, exactly as [`PointIndex::nearest`] finds it (lowest index on ties).
-    pub fn nearest(&mut self, q: DVec3) -> Found {
+    pub(crate) fn nearest(&mut self, q: DVec3) -> Found {
         let cell = self.cell(q);
         let range = cell.start as usize..cell.end as usize;
         let r = (q - cell.centre).as_vec3();
@@ -186,9 +208,8 @@ impl Hasher for CellHasher {
 mod tests {
     use super::*;
 
-    #[test]
-    fn cached_answers_equal_the_hierarchy_s_with_ties() {
-        // A helix of points 1 mm apart, with exact repeats (ties), queried around it from 2 to 30 mm away.
+    /// A helix of points 1 mm apart, with exact repeats (ties).
+    fn helix() -> Vec<DVec3> {
         let mut points: Vec<DVec3> = (0..400)
             .map(|i| {
                 let s = i as f64 * 0.05;
@@ -196,13 +217,24 @@ mod tests {
             })
             .collect();
         points.extend([points[40], points[41], points[300]]);
+        points
+    }
+
+    /// The `i`-th query around `points`, 2 to 30 mm away from one of them.
+    fn query(points: &[DVec3], i: usize) -> DVec3 {
+        let p = points[(i * 7) % points.len()];
+        let s = i as f64 * 0.37;
+        let r = 2.0 + 28.0 * ((i % 11) as f64 / 10.0);
+        p + r * DVec3::new(s.cos() * (0.7 * s).sin(), s.sin() * (0.7 * s).sin(), (0.7 * s).cos())
+    }
+
+    #[test]
+    fn cached_answers_equal_the_hierarchy_s_with_ties() {
+        let points = helix();
         let index = PointIndex::new(points.clone()).expect("points");
         let mut cache = CellCache::new(&index);
         for i in 0..6000 {
-            let p = points[(i * 7) % points.len()];
-            let s = i as f64 * 0.37;
-            let r = 2.0 + 28.0 * ((i % 11) as f64 / 10.0);
-            let q = p + r * DVec3::new(s.cos() * (0.7 * s).sin(), s.sin() * (0.7 * s).sin(), (0.7 * s).cos());
+            let q = query(&points, i);
             assert_eq!(cache.nearest(q), index.nearest(q, 0), "{q:?}");
         }
         // Queries on the points themselves: distance 0, and the repeated points tie with their originals.
@@ -210,5 +242,18 @@ mod tests {
             assert_eq!(cache.nearest(p), index.nearest(p, 0));
         }
         assert!(cache.cells.len() > 100);
+    }
+
+    #[test]
+    fn nearest_to_each_answers_every_place_as_the_hierarchy_does() {
+        // More places than one chunk holds, so that several caches share them out.
+        let points = helix();
+        let index = PointIndex::new(points.clone()).expect("points");
+        let count = 2 * CHUNK_PLACES + 123;
+        let found = index.nearest_to_each(count, |i| query(&points, i));
+        assert_eq!(found.len(), count);
+        for (i, f) in found.iter().enumerate() {
+            assert_eq!(*f, index.nearest(query(&points, i), 0), "place {i}");
+        }
     }
 }

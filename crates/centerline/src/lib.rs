@@ -5,8 +5,8 @@
 //! this stage).
 //! Produces: [`DistanceField`] (exact Euclidean distance to the wall, mm, on the lumen's bounding box) via
 //! [`distance_field`], and [`Centerline`] (equally spaced points with tangent, arc length, distance to the
-//! wall and 1 cm segment label) via [`extract_centerline`]; [`PointIndex`] and [`CellCache`], the
-//! nearest centerline point to a place (rings' labels, coverage's arc positions). Exports: [`save_csv`],
+//! wall and 1 cm segment label) via [`extract_centerline`]; [`PointIndex`], the nearest centerline point
+//! to a place or to each of many (rings' labels, coverage's arc positions). Exports: [`save_csv`],
 //! [`save_markups`] (3D Slicer curve); golden-file text: [`summary`], [`distance_summary`]; accuracy:
 //! [`error_vs_truth`].
 //!
@@ -54,7 +54,6 @@ mod radix;
 mod report;
 mod sparse;
 
-pub use cells::CellCache;
 pub use centerline::{
     Centerline, CenterlineParams, CenterlinePoint, Endpoints, extract_centerline, march_grid_dims,
 };

@@ -2,10 +2,9 @@
 //! index as a pass of its own (every fly-through's), each triangle's area and arc position along the
 //! centerline.
 
-use flyover_centerline::{CellCache, Centerline, PointIndex};
+use flyover_centerline::{Centerline, PointIndex};
 use flyover_mesh::SurfaceMesh;
 use glam::DVec3;
-use rayon::prelude::*;
 
 use crate::grid::PointGrid;
 use crate::pass::PassIndex;
@@ -145,10 +144,6 @@ struct ArcLocator {
     range: (f64, f64),
 }
 
-/// Triangles whose nearest points one [`CellCache`] finds: consecutive triangles (in marching order, near
-/// each other) share its cubes.
-const CHUNK_TRIANGLES: usize = 16_384;
-
 impl ArcLocator {
     fn new(centerline: &Centerline) -> Result<Self, CoverageError> {
         let index = PointIndex::of(centerline)
@@ -163,15 +158,9 @@ impl ArcLocator {
         self.arcs[self.index.nearest(p, 0).point as usize]
     }
 
-    /// The arc position of every triangle's centroid, in parallel over chunks of triangles.
+    /// The arc position of every triangle's centroid.
     fn of_triangles(&self, mesh: &SurfaceMesh) -> Vec<f64> {
-        let mut arcs = vec![0.0; mesh.triangle_count()];
-        arcs.par_chunks_mut(CHUNK_TRIANGLES).enumerate().for_each(|(chunk, out)| {
-            let mut cells = CellCache::new(&self.index);
-            for (i, arc) in out.iter_mut().enumerate() {
-                *arc = self.arcs[cells.nearest(centroid(mesh, chunk * CHUNK_TRIANGLES + i)).point as usize];
-            }
-        });
-        arcs
+        let nearest = self.index.nearest_to_each(mesh.triangle_count(), |t| centroid(mesh, t));
+        nearest.iter().map(|found| self.arcs[found.point as usize]).collect()
     }
 }

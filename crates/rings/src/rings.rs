@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use crate::passages::{Passage, other_passages, passages};
 use crate::sight::Sight;
-use flyover_centerline::{CellCache, Found, PointIndex};
+use flyover_centerline::{Found, PointIndex};
 
 /// Parameters of [`assign_rings`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -227,15 +227,7 @@ pub fn assign_rings(
         return Err(RingsError::CenterlineTooLong(centerline.len()));
     };
     let centroid = |t: usize| mesh.corners(t).into_iter().sum::<DVec3>() / 3.0;
-    let mut nearest = vec![Found { distance2: 0.0, point: 0 }; mesh.triangle_count()];
-    // Chunks of consecutive triangles (marching order: near each other), each with its own cache of
-    // cubes, so the answer cannot depend on how the work is shared out.
-    nearest.par_chunks_mut(CHUNK_TRIANGLES).enumerate().for_each(|(chunk, out)| {
-        let mut cells = CellCache::new(&index);
-        for (n, found) in out.iter_mut().enumerate() {
-            *found = cells.nearest(centroid(chunk * CHUNK_TRIANGLES + n));
-        }
-    });
+    let nearest = index.nearest_to_each(mesh.triangle_count(), centroid);
     let choices: Vec<Choice> = if params.guard {
         guarded(mesh, centerline, field, &index, &nearest, params)
     } else {
@@ -279,9 +271,6 @@ fn guarded(
         )
         .collect()
 }
-
-/// Triangles per chunk of work.
-const CHUNK_TRIANGLES: usize = 16_384;
 
 /// The largest distance of a triangle to each centerline point it is nearest to (−∞ for none), mm.
 fn farthest(nearest: &[Found], points: usize) -> Vec<f64> {
