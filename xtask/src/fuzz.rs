@@ -186,7 +186,17 @@ fn nifti_seeds() -> Result<Vec<(&'static str, Vec<u8>)>> {
     let mut mask = Vec::new();
     let g = Geometry::axis_aligned(DVec3::ZERO, DVec3::splat(0.5))?;
     write_nifti_to(&Volume::from_fn([3, 3, 2], g, |[i, j, k]| u8::from((i + j + k) % 2 == 0))?, &mut mask)?;
-    Ok(vec![("ct.nii", plain.clone()), ("ct.nii.gz", gzip(&plain)?), ("mask.nii", mask)])
+    // As `write_nifti` gzips: blocked members, which the reader inflates in parallel.
+    let path = std::env::temp_dir().join(format!("flyover-fuzz-nifti-seed-{}.nii.gz", std::process::id()));
+    write_nifti(&ct()?, &path)?;
+    let blocked = std::fs::read(&path)?;
+    std::fs::remove_file(&path)?;
+    Ok(vec![
+        ("ct.nii", plain.clone()),
+        ("ct.nii.gz", gzip(&plain)?),
+        ("ct.blocked.nii.gz", blocked),
+        ("mask.nii", mask),
+    ])
 }
 
 fn nrrd_seeds() -> Result<Vec<(&'static str, Vec<u8>)>> {

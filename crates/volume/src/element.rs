@@ -75,7 +75,22 @@ impl ElementType {
         scaling: Scaling,
         out: &mut Vec<T>,
     ) {
+        let start = out.len();
+        out.resize(start + bytes.len() / self.bytes(), T::from_f64(0.0));
+        self.decode_to(bytes, big_endian, scaling, &mut out[start..]);
+    }
+
+    /// Converts raw elements, one per voxel of `out`, into `out`. `bytes` is byte-swapped in place when
+    /// the file is big endian.
+    pub(crate) fn decode_to<T: Voxel>(
+        self,
+        bytes: &mut [u8],
+        big_endian: bool,
+        scaling: Scaling,
+        out: &mut [T],
+    ) {
         let size = self.bytes();
+        debug_assert_eq!(bytes.len(), out.len() * size, "one element per voxel");
         if big_endian && size > 1 {
             // Swapping in place lets one little-endian decoder serve both byte orders.
             bytes.chunks_exact_mut(size).for_each(<[u8]>::reverse);
@@ -83,20 +98,20 @@ impl ElementType {
         let s = scaling;
         if matches!(s, Scaling::Identity) && T::DATATYPE == self.nifti_code() {
             // Stored as T, unscaled: no conversion, so no rounding to pay for.
-            out.extend(bytes.chunks_exact(size).map(T::read_le));
+            out.iter_mut().zip(bytes.chunks_exact(size)).for_each(|(v, b)| *v = T::read_le(b));
             return;
         }
         match self {
-            ElementType::U8 => extend(bytes, s, out, |b: [u8; 1]| f64::from(b[0])),
-            ElementType::I8 => extend(bytes, s, out, |b| f64::from(i8::from_le_bytes(b))),
-            ElementType::I16 => extend(bytes, s, out, |b| f64::from(i16::from_le_bytes(b))),
-            ElementType::U16 => extend(bytes, s, out, |b| f64::from(u16::from_le_bytes(b))),
-            ElementType::I32 => extend(bytes, s, out, |b| f64::from(i32::from_le_bytes(b))),
-            ElementType::U32 => extend(bytes, s, out, |b| f64::from(u32::from_le_bytes(b))),
-            ElementType::I64 => extend(bytes, s, out, |b| i64::from_le_bytes(b) as f64),
-            ElementType::U64 => extend(bytes, s, out, |b| u64::from_le_bytes(b) as f64),
-            ElementType::F32 => extend(bytes, s, out, |b| f64::from(f32::from_le_bytes(b))),
-            ElementType::F64 => extend(bytes, s, out, f64::from_le_bytes),
+            ElementType::U8 => fill(bytes, s, out, |b: [u8; 1]| f64::from(b[0])),
+            ElementType::I8 => fill(bytes, s, out, |b| f64::from(i8::from_le_bytes(b))),
+            ElementType::I16 => fill(bytes, s, out, |b| f64::from(i16::from_le_bytes(b))),
+            ElementType::U16 => fill(bytes, s, out, |b| f64::from(u16::from_le_bytes(b))),
+            ElementType::I32 => fill(bytes, s, out, |b| f64::from(i32::from_le_bytes(b))),
+            ElementType::U32 => fill(bytes, s, out, |b| f64::from(u32::from_le_bytes(b))),
+            ElementType::I64 => fill(bytes, s, out, |b| i64::from_le_bytes(b) as f64),
+            ElementType::U64 => fill(bytes, s, out, |b| u64::from_le_bytes(b) as f64),
+            ElementType::F32 => fill(bytes, s, out, |b| f64::from(f32::from_le_bytes(b))),
+            ElementType::F64 => fill(bytes, s, out, f64::from_le_bytes),
         }
     }
 }
@@ -108,18 +123,18 @@ pub(crate) enum Scaling {
     Linear { slope: f64, inter: f64 },
 }
 
-/// Appends the voxels of `bytes` (little-endian elements of `N` bytes) to `out`. One pass over exact-size
-/// iterators, so `extend` writes straight into the reserved buffer.
-fn extend<T: Voxel, const N: usize>(
+/// Writes the voxels of `bytes` (little-endian elements of `N` bytes) into `out`, one per voxel.
+fn fill<T: Voxel, const N: usize>(
     bytes: &[u8],
     scaling: Scaling,
-    out: &mut Vec<T>,
+    out: &mut [T],
     raw: impl Fn([u8; N]) -> f64,
 ) {
     let values = bytes.as_chunks::<N>().0.iter().map(|&b| raw(b));
+    let voxels = out.iter_mut().zip(values);
     match scaling {
-        Scaling::Identity => out.extend(values.map(T::from_f64)),
-        Scaling::Linear { slope, inter } => out.extend(values.map(|v| T::from_f64(v * slope + inter))),
+        Scaling::Identity => voxels.for_each(|(v, x)| *v = T::from_f64(x)),
+        Scaling::Linear { slope, inter } => voxels.for_each(|(v, x)| *v = T::from_f64(x * slope + inter)),
     }
 }
 

@@ -28,6 +28,7 @@ mod dicom;
 mod dicom_lengths;
 mod element;
 mod geometry;
+mod gzip;
 mod label;
 mod metaimage;
 mod nifti;

@@ -30,13 +30,19 @@
 //! the voxel count is capped by [`ReadLimits`]; an uncompressed file's length is checked before the
 //! voxel buffer is allocated; gzip data are decompressed in chunks into a buffer that grows with what
 //! actually arrives, so a lying header costs at most twice the real data, and a stream that is longer
-//! than the header says is rejected rather than decompressed to the end.
+//! than the header says is rejected rather than decompressed to the end. A blocked gzip file (as we
+//! write them, below) is read whole, and its voxels are allocated only when the lengths its members
+//! state, each within what deflate can expand its data to, add up to what the header describes; any
+//! fault there leaves the file to the streaming decoder, which names it.
 //!
 //! # Writing
 //! Little endian, `vox_offset` 352, sform and qform both set (codes 1, scanner anatomical) from the same
 //! geometry, a reflection carried by `qfac` = -1, `xyzt_units` mm. Files are written to a temporary file
 //! in the destination folder and renamed into place, so a crash never leaves half a file under the name.
-//! `.gz` paths are gzipped at level [`GZIP_LEVEL`].
+//! `.gz` paths are gzipped at level [`GZIP_LEVEL`], as blocked gzip ([`crate::gzip`]): the header in
+//! one member and 4 MiB of voxels in each after it, deflated on every core. Every gzip reader reads
+//! them (GNU gzip, zlib, so ITK and VTK, Python's `gzip`, so nibabel); ours inflates the members in
+//! parallel.
 
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, Read, Write};
@@ -44,11 +50,12 @@ use std::path::Path;
 
 use flate2::Compression;
 use flate2::bufread::MultiGzDecoder;
-use flate2::write::GzEncoder;
 use glam::{DMat3, DQuat, DVec3};
+use rayon::prelude::*;
 
 use crate::atomic::write_atomically;
 use crate::element::{CHUNK_BYTES, ElementType, Scaling, reserve_doubling, write_voxels};
+use crate::gzip::{self, BlockedGzWriter};
 use crate::{Geometry, GeometryError, Volume, Voxel};
 
 /// The default cap on the voxel count of a file to read: 2³¹, 4 GiB as `i16`, several times a clinical
@@ -58,7 +65,9 @@ pub const MAX_VOXELS: u64 = 1 << 31;
 /// Deflate level for `.nii.gz` output. Measured with flate2's zlib-rs backend on the 152 M-voxel int16
 /// clinical phantom: level 2 writes 52% of the raw size in 3.4 s, while level 1 (zlib's quick mode) leaves
 /// 75%, and levels 3 and 6 take 1.4× and 1.6× as long for 1% less. (miniz_oxide, flate2's default, took
-/// 3.7 s at level 2 for 54%, and read the file back 1.4× slower.)
+/// 3.7 s at level 2 for 54%, and read the file back 1.4× slower.) Those were one deflate stream; as
+/// blocked gzip on 2 cores (an AMD EPYC VM) the same file takes 3.0 s to write instead of 5.2–6.4 s, and
+/// 0.6 s to read instead of 0.9–1.0 s, for 0.04% more bytes.
 pub const GZIP_LEVEL: u32 = 2;
 
 /// Size of a NIfTI-1 header, and the value of its first field.
@@ -316,7 +325,9 @@ pub fn write_nifti<T: Voxel>(vol: &Volume<T>, path: &Path) -> Result<(), NiftiEr
     let gzip = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("gz"));
     write_atomically(path, |out| {
         if gzip {
-            let mut encoder = GzEncoder::new(out, Compression::new(GZIP_LEVEL));
+            // The header alone in the first member: the members after it then hold whole voxels, which
+            // is what lets a reader convert each member as it inflates (see `read_blocked`).
+            let mut encoder = BlockedGzWriter::new(out, Compression::new(GZIP_LEVEL), WRITTEN_VOX_OFFSET);
             write_body(&mut encoder, &header, vol.as_slice())?;
             encoder.finish()?;
             Ok(())
@@ -339,19 +350,77 @@ pub fn write_nifti_to<T: Voxel>(vol: &Volume<T>, mut out: impl Write) -> Result<
 // ---------------------------------------------------------------------------------------------------
 // Reading
 
-/// Sniffs gzip by its magic bytes, then reads either the decompressed or the plain stream.
+/// Sniffs gzip by its magic bytes, then reads either the decompressed or the plain stream. A file that
+/// starts as blocked gzip (as we write it, see [`crate::gzip`]) is read whole first, to be inflated in
+/// parallel.
 fn read_source<T: Voxel>(
     mut reader: impl BufRead,
     plain_length: u64,
     name: &str,
     limits: &ReadLimits,
 ) -> Result<Volume<T>, NiftiError> {
-    let head = reader.fill_buf().map_err(|source| NiftiError::Io { name: name.to_owned(), source })?;
+    let io_error = |source| NiftiError::Io { name: name.to_owned(), source };
+    let head = reader.fill_buf().map_err(io_error)?;
+    if gzip::starts_blocked(head) {
+        let mut bytes = Vec::new();
+        // The file's own length, not a header's word: as much as reading it costs anyway.
+        bytes
+            .try_reserve_exact(usize::try_from(plain_length).unwrap_or(0))
+            .map_err(|e| io_error(e.into()))?;
+        reader.read_to_end(&mut bytes).map_err(io_error)?;
+        return read_blocked(&bytes, name, limits).unwrap_or_else(|| {
+            read_stream(
+                Input { reader: MultiGzDecoder::new(&bytes[..]), name, compressed: true },
+                None,
+                limits,
+            )
+        });
+    }
     if head.starts_with(&GZIP_MAGIC) {
         read_stream(Input { reader: MultiGzDecoder::new(reader), name, compressed: true }, None, limits)
     } else {
         read_stream(Input { reader, name, compressed: false }, Some(plain_length), limits)
     }
+}
+
+/// Reads blocked gzip `bytes` (see [`crate::gzip`]) with its members inflated and converted in
+/// parallel, when they are as we write them: the first holding the header up to `vox_offset`, each
+/// after it whole voxels, and together exactly the voxels the header describes. `None` for anything
+/// else, and for any fault: the streaming reader then reads the file as any gzip file, and names the
+/// fault, so both ways give the same volume or the same error.
+fn read_blocked<T: Voxel>(
+    bytes: &[u8],
+    name: &str,
+    limits: &ReadLimits,
+) -> Option<Result<Volume<T>, NiftiError>> {
+    let members = gzip::members(bytes)?;
+    let (first, data) = members.split_first()?;
+    let mut scratch = Vec::new();
+    let head = first.inflate(&mut scratch)?;
+    let raw: &[u8; HEADER_BYTES] = head.get(..HEADER_BYTES)?.try_into().ok()?;
+    let header = Header::parse(raw, name, limits).ok()?;
+    let geometry = header.geometry(name).ok()?;
+    let size = header.datatype.bytes();
+    let whole_voxels = data.iter().all(|m| m.len() % size == 0);
+    let total: u64 = data.iter().map(|m| m.len() as u64).sum();
+    if head.len() as u64 != header.vox_offset || !whole_voxels || total != header.data_bytes() {
+        return None;
+    }
+    let mut voxels = vec![T::from_f64(0.0); header.voxel_count];
+    let mut parts = Vec::with_capacity(data.len());
+    let mut rest = &mut voxels[..];
+    for member in data {
+        let (part, after) = rest.split_at_mut(member.len() / size);
+        parts.push((member, part));
+        rest = after;
+    }
+    let decoded = parts.into_par_iter().try_for_each_init(Vec::new, |scratch, (member, part)| {
+        let bytes = member.inflate(scratch)?;
+        header.decode_to(bytes, part);
+        Some(())
+    });
+    decoded?;
+    Some(Ok(Volume::from_vec(header.dims, voxels, geometry).expect("the members hold exactly dims voxels")))
 }
 
 /// Header, geometry, then voxels; `plain_length` is the stream's length when it is known up front.
@@ -538,6 +607,11 @@ impl Header {
     /// Converts one chunk of raw voxel bytes (a whole number of voxels) and appends the voxels to `out`.
     fn decode_into<T: Voxel>(&self, bytes: &mut [u8], out: &mut Vec<T>) {
         self.datatype.decode_into(bytes, self.big_endian, self.scaling, out);
+    }
+
+    /// Converts raw voxel bytes into `out`, one voxel each.
+    fn decode_to<T: Voxel>(&self, bytes: &mut [u8], out: &mut [T]) {
+        self.datatype.decode_to(bytes, self.big_endian, self.scaling, out);
     }
 
     /// The geometry, from the transform ITK would pick (see the module documentation).
@@ -793,4 +867,101 @@ impl HeaderWriter {
 fn write_body<T: Voxel>(out: &mut impl Write, header: &[u8], voxels: &[T]) -> io::Result<()> {
     out.write_all(header)?;
     write_voxels(out, voxels)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// Spans two data members, the second one short.
+    fn volume() -> Volume<i16> {
+        let geometry = Geometry::axis_aligned(DVec3::new(-3.0, 4.0, 5.0), DVec3::new(0.7, 0.7, 1.5)).unwrap();
+        Volume::from_fn([64, 64, 700], geometry, |[i, j, k]| (i * 31 + j * 7 + k) as i16 - 1000).unwrap()
+    }
+
+    /// `vol` as blocked gzip with the first member holding `first_block` bytes.
+    fn blocked(vol: &Volume<i16>, first_block: usize) -> Vec<u8> {
+        let mut writer = BlockedGzWriter::new(Vec::new(), Compression::fast(), first_block);
+        write_nifti_to(vol, &mut writer).unwrap();
+        writer.finish().unwrap()
+    }
+
+    fn streamed<T: Voxel>(bytes: &[u8]) -> Result<Volume<T>, NiftiError> {
+        let input = Input { reader: MultiGzDecoder::new(bytes), name: "t", compressed: true };
+        read_stream(input, None, &ReadLimits::default())
+    }
+
+    /// What `write_nifti` writes is read by the parallel path, and read as the streaming reader reads it,
+    /// unconverted and converted.
+    #[test]
+    fn files_we_write_are_read_in_parallel_as_the_stream_reads_them() {
+        let vol = volume();
+        let path = std::env::temp_dir().join(format!("flyover-blocked-{}.nii.gz", std::process::id()));
+        write_nifti(&vol, &path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(gzip::members(&bytes).unwrap().len(), 3, "the header and two data members");
+        let limits = ReadLimits::default();
+        let parallel = read_blocked::<i16>(&bytes, "t", &limits).expect("taken").unwrap();
+        assert_eq!(parallel.as_slice(), vol.as_slice());
+        assert_eq!(parallel, streamed::<i16>(&bytes).unwrap());
+        let as_f32 = read_blocked::<f32>(&bytes, "t", &limits).expect("taken").unwrap();
+        assert_eq!(as_f32, streamed::<f32>(&bytes).unwrap());
+    }
+
+    /// A blocked file laid out otherwise, or whose header does not match its members, or with a corrupt
+    /// member, is left to the streaming reader, which reads it or names the fault as for any gzip file.
+    #[test]
+    fn other_blocked_files_are_left_to_the_stream() {
+        let (vol, limits) = (volume(), ReadLimits::default());
+        let misaligned = blocked(&vol, 1001);
+        assert!(read_blocked::<i16>(&misaligned, "t", &limits).is_none());
+        assert_eq!(read_nifti_from::<i16>(&misaligned, "t", &limits).unwrap().as_slice(), vol.as_slice());
+
+        // The header of a volume one slice taller, over this one's voxels.
+        let taller = Volume::from_fn([64, 64, 701], *vol.geometry(), |_| 0i16).unwrap();
+        let (tall, short) = (blocked(&taller, WRITTEN_VOX_OFFSET), blocked(&vol, WRITTEN_VOX_OFFSET));
+        let claims_more = [&tall[..first_member_bytes(&tall)], &short[first_member_bytes(&short)..]].concat();
+        assert!(read_blocked::<i16>(&claims_more, "t", &limits).is_none());
+        let read = read_nifti_from::<i16>(&claims_more, "t", &limits);
+        assert!(matches!(read, Err(NiftiError::TruncatedData { .. })), "{read:?}");
+
+        let mut corrupt = blocked(&vol, WRITTEN_VOX_OFFSET);
+        let at = corrupt.len() - 100;
+        corrupt[at] ^= 0x5a;
+        assert!(read_blocked::<i16>(&corrupt, "t", &limits).is_none());
+        assert!(matches!(
+            read_nifti_from::<i16>(&corrupt, "t", &limits),
+            Err(NiftiError::CorruptGzip { .. })
+        ));
+    }
+
+    /// A blocked file with any one byte changed, or cut at any length, reads or fails with an error; the
+    /// parallel path takes no altered file the streaming reader refuses.
+    #[test]
+    fn altered_blocked_files_never_panic_nor_pass_the_parallel_path_alone() {
+        let geometry = Geometry::axis_aligned(DVec3::ZERO, DVec3::ONE).unwrap();
+        let vol = Volume::from_fn([9, 8, 7], geometry, |[i, j, k]| (i * j * k) as i16).unwrap();
+        let file = blocked(&vol, WRITTEN_VOX_OFFSET);
+        let limits = ReadLimits::default();
+        let altered = (0..file.len()).map(|at| {
+            let mut bad = file.clone();
+            bad[at] ^= 0xa5;
+            bad
+        });
+        for bad in altered.chain((0..file.len()).map(|cut| file[..cut].to_vec())) {
+            let parallel = read_blocked::<i16>(&bad, "t", &limits);
+            let read = read_nifti_from::<i16>(&bad, "t", &limits);
+            if let Some(parallel) = parallel {
+                assert_eq!(parallel.unwrap().as_slice(), read.unwrap().as_slice());
+            }
+        }
+    }
+
+    /// Bytes of the first member of a blocked file: its length field, after the fixed header and the
+    /// subfield's start.
+    fn first_member_bytes(file: &[u8]) -> usize {
+        u32::from_le_bytes(file[16..20].try_into().unwrap()) as usize
+    }
 }
