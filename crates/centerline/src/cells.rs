@@ -1,6 +1,7 @@
 //! `CellCache`: exact nearest centerline points for many nearby queries, through candidate lists per cube
-//! of space, and [`PointIndex::nearest_to_each`], which runs the caches over many places in parallel. A million centroids on the colon wall fall into some ten thousand cubes; each cube asks
-//! [`PointIndex`] once, and each centroid then scans a couple of dozen candidates.
+//! of space, and [`PointIndex::nearest_to_each`], which runs the caches over many places in parallel. A
+//! million centroids on the colon wall fall into some ten thousand cubes; each cube asks [`PointIndex`]
+//! once, and each centroid then scans a couple of dozen candidates.
 //!
 //! Why a list is complete: with `x` the cube's centre, `h` its half-diagonal and `d` the distance from `x`
 //! to its nearest point, every query `y` in the cube has a point within `d + h`, so its nearest point lies

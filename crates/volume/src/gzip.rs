@@ -45,7 +45,8 @@ const MAX_DEFLATE_RATIO: usize = 1032;
 pub(crate) struct BlockedGzWriter<W: Write> {
     out: W,
     level: Compression,
-    /// The block being filled and the length it is filled to.
+    /// The block being filled, and the length it is filled to before it is deflated: `first_block` for
+    /// the first, [`BLOCK_BYTES`] after it.
     block: Vec<u8>,
     block_bytes: usize,
     /// Full blocks waiting to be deflated together.

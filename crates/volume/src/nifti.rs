@@ -921,8 +921,12 @@ mod tests {
 
         // The header of a volume one slice taller, over this one's voxels.
         let taller = Volume::from_fn([64, 64, 701], *vol.geometry(), |_| 0i16).unwrap();
-        let (tall, short) = (blocked(&taller, WRITTEN_VOX_OFFSET), blocked(&vol, WRITTEN_VOX_OFFSET));
-        let claims_more = [&tall[..first_member_bytes(&tall)], &short[first_member_bytes(&short)..]].concat();
+        let (mut tall, mut plain) = (Vec::new(), Vec::new());
+        write_nifti_to(&taller, &mut tall).unwrap();
+        write_nifti_to(&vol, &mut plain).unwrap();
+        let mut writer = BlockedGzWriter::new(Vec::new(), Compression::fast(), WRITTEN_VOX_OFFSET);
+        writer.write_all(&[&tall[..WRITTEN_VOX_OFFSET], &plain[WRITTEN_VOX_OFFSET..]].concat()).unwrap();
+        let claims_more = writer.finish().unwrap();
         assert!(read_blocked::<i16>(&claims_more, "t", &limits).is_none());
         let read = read_nifti_from::<i16>(&claims_more, "t", &limits);
         assert!(matches!(read, Err(NiftiError::TruncatedData { .. })), "{read:?}");
@@ -957,11 +961,5 @@ mod tests {
                 assert_eq!(parallel.unwrap().as_slice(), read.unwrap().as_slice());
             }
         }
-    }
-
-    /// Bytes of the first member of a blocked file: its length field, after the fixed header and the
-    /// subfield's start.
-    fn first_member_bytes(file: &[u8]) -> usize {
-        u32::from_le_bytes(file[16..20].try_into().unwrap()) as usize
     }
 }
