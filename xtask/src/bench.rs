@@ -190,7 +190,22 @@ fn pipeline_rows(volume: &Path) -> Result<Vec<Row>> {
             throughput: none(),
             peers: Vec::new(),
         },
+        Row {
+            stage: "load -> report.json up to the cameras (no coverage, no frames)",
+            ours_s: up_to_cameras_s(&input)?,
+            throughput: none(),
+            peers: Vec::new(),
+        },
     ])
+}
+
+/// The best of `REPEAT` runs from the file to the cameras' `report.json`, as `flyover cameras` makes it:
+/// every geometric stage, without the scenes, coverage and frames.
+fn up_to_cameras_s(input: &Input) -> Result<f64> {
+    let params = StageParams { render: None, coverage: None, ..StageParams::default() };
+    let (seconds, run) = best_of(|| anyhow::Ok(run_stages(input, &params)?));
+    run?;
+    Ok(seconds)
 }
 
 /// Primary rays: 16 fly-through views at 512² (on the centerline, looking along it), cast on one thread
@@ -419,19 +434,44 @@ fn table(rows: &[Row], pipeline_peak_mib: Option<f64>, process_peak_mib: Option<
     md
 }
 
-/// Cores and CPU model, from the OS.
+/// Cores, CPU model and generation, from the OS, and the day of the run: virtual machines of one name
+/// ("AMD EPYC") differ by generation, and the table is only comparable with runs on the same one.
 fn machine() -> String {
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|info| {
-            info.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_owned())
-        })
-        .unwrap_or_else(|| "unknown CPU".to_owned());
-    format!("{cores} cores available, {model}")
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |name: &str| {
+        info.lines()
+            .find(|l| l.split(':').next().is_some_and(|k| k.trim() == name))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|v| v.trim().to_owned())
+    };
+    let model = field("model name").unwrap_or_else(|| "unknown CPU".to_owned());
+    let generation = match (field("cpu family"), field("model")) {
+        (Some(family), Some(number)) => format!(" (family {family}, model {number})"),
+        _ => String::new(),
+    };
+    format!("{cores} cores available, {model}{generation}; run on {}", today())
+}
+
+/// Today's date (UTC) as `YYYY-MM-DD`, from the system clock.
+fn today() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (year, month, day) = civil_date((secs / 86_400) as i64);
+    format!("{year:04}-{month:02}-{day:02}")
+}
+
+/// The proleptic Gregorian date `days` days after 1970-01-01, by Howard Hinnant's days-to-civil
+/// algorithm: counted in 400-year eras of 146 097 days from 0000-03-01, so that the leap day ends a year.
+fn civil_date(days: i64) -> (i64, i64, i64) {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let day_of_era = z.rem_euclid(146_097);
+    let year_of_era = (day_of_era - day_of_era / 1460 + day_of_era / 36_524 - day_of_era / 146_096) / 365;
+    let day_of_year = day_of_era - (365 * year_of_era + year_of_era / 4 - year_of_era / 100);
+    let from_march = (5 * day_of_year + 2) / 153;
+    let day = day_of_year - (153 * from_march + 2) / 5 + 1;
+    let month = if from_march < 10 { from_march + 3 } else { from_march - 9 };
+    (year_of_era + era * 400 + i64::from(month <= 2), month, day)
 }
 
 /// Writes the results into `docs/performance.md`, between its markers, leaving the prose around them.
@@ -518,5 +558,13 @@ mod tests {
         let root: Vec<f64> = x.iter().map(|v: &f64| 5.0 * v.sqrt()).collect();
         assert!((log_log_slope(&x, &root) - 0.5).abs() < 1e-12);
         assert_eq!([0.5, 1.0, 1.3].map(growth), ["sub-linear", "linear", "super-linear"]);
+    }
+
+    #[test]
+    fn dates_of_day_counts() {
+        assert_eq!(civil_date(0), (1970, 1, 1));
+        assert_eq!(civil_date(-1), (1969, 12, 31));
+        assert_eq!(civil_date(11_016), (2000, 2, 29), "a leap day of a century divisible by 400");
+        assert_eq!(civil_date(20_811), (2026, 12, 24));
     }
 }
