@@ -51,6 +51,7 @@
 //! ```
 
 mod cast;
+mod collapse;
 mod compose;
 mod error;
 mod export;

@@ -9,14 +9,15 @@ use std::sync::OnceLock;
 use flyover_mesh::{NO_NEIGHBOUR, SurfaceMesh};
 use glam::DVec3;
 use obvhs::BvhBuildParams;
+use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ploc::PlocBuilder;
 use obvhs::triangle::Triangle;
 use rayon::prelude::*;
 
+use crate::collapse::collapse;
 use crate::kernel::{CULL_SLACK, EDGE_MARGIN, KernelTriangle, closer};
 use crate::packet::Packet;
 use crate::{Hit, PixelRays, RenderError};
@@ -78,12 +79,21 @@ impl std::fmt::Debug for Scene<'_> {
 /// validation: that asserts the tree is shallower than obvhs's own 32-entry traversal stack, which the
 /// regular staircase surface of a straight, axis-aligned tube exceeds (`tests/degenerate.rs` in the
 /// pipeline), while our traversal keeps its stack in a `Vec` and takes any depth. No spatial splits:
-/// every triangle sits in exactly one leaf, so slot → id is a plain lookup.
+/// every triangle sits in exactly one leaf, so slot → id is a plain lookup. The binary tree is collapsed
+/// to the wide one by our own [`collapse`], which gives obvhs's tree in less time and memory (0.14 s
+/// instead of 0.21–0.23 s for the clinical surface's 1.2 million triangles, and 17 MB of decisions
+/// instead of 135 MB). Children are not put in obvhs's per-octant order: our traversal sorts each
+/// node's children by their distance along the ray (or the packet's) itself.
+fn build_cwbvh(triangles: &[Triangle]) -> CwBvh {
+    collapse(&build_bvh2(triangles), BvhBuildParams::very_fast_build().max_prims_per_leaf.clamp(1, 3))
+}
+
+/// The binary BVH the wide one is collapsed from, one triangle a leaf: PLOC and reinsertion.
 ///
 /// `very_fast_build` (the shortest PLOC search, a 1 % reinsertion batch) rather than `medium_build`:
 /// on the clinical surface it builds in 0.56 s instead of 0.76 s, and the coverage stage's packets and
 /// the bench's primary rays cost no more on its tree (marching-cubes triangles are small and even).
-fn build_cwbvh(triangles: &[Triangle]) -> CwBvh {
+pub(crate) fn build_bvh2(triangles: &[Triangle]) -> Bvh2 {
     let params = BvhBuildParams::very_fast_build();
     let mut bvh2 = PlocBuilder::with_capacity(triangles.len()).build(
         params.ploc_search_distance,
@@ -93,9 +103,7 @@ fn build_cwbvh(triangles: &[Triangle]) -> CwBvh {
         params.search_depth_threshold,
     );
     ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
-    // Children are not put in obvhs's per-octant order: our traversal sorts each node's children by their
-    // distance along the ray (or the packet's) itself, and skipping it builds 13% faster.
-    bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), false, false)
+    bvh2
 }
 
 impl<'m> Scene<'m> {
