@@ -210,6 +210,20 @@ fn cheapest_split(left: &Subtree, right: &Subtree, slots: usize, bound: f32) -> 
     best.map(|k| (below, k))
 }
 
+/// `v` rounded down (`up`: up) to a whole number, clamped to `0..=255`: exactly `v.floor()` (`v.ceil()`)
+/// clamped, for every `f32` (NaN gives 0 either way), without the call into libm that `floor` and `ceil`
+/// are on baseline x86-64 (a tenth of the collapse's time went to them). `as i32` truncates towards
+/// zero, exactly below 2³¹ and saturating beyond, where the clamp gives the same either way.
+fn steps(v: f32, up: bool) -> u8 {
+    let truncated = v as i32 as f32;
+    let rounded = match up {
+        false if truncated > v => truncated - 1.0,
+        true if truncated < v => truncated + 1.0,
+        _ => truncated,
+    };
+    rounded.clamp(0.0, QUANTA) as u8
+}
+
 /// The second pass's state: the wide nodes and their primitives, as laid out so far.
 struct Wide<'c, 'b> {
     choices: &'c Choices<'b>,
@@ -259,15 +273,13 @@ impl Wide<'_, '_> {
         for (i, &child) in slots.iter().enumerate() {
             let child_box = nodes[child as usize].aabb();
             let (clo, chi) = (child_box.min.to_array(), child_box.max.to_array());
-            let quantise = |v: f32, a: usize, round: fn(f32) -> f32| {
-                round((v - lo[a]) * inverse[a]).clamp(0.0, QUANTA) as u8
-            };
-            node.child_min_x[i] = quantise(clo[0], 0, f32::floor);
-            node.child_min_y[i] = quantise(clo[1], 1, f32::floor);
-            node.child_min_z[i] = quantise(clo[2], 2, f32::floor);
-            node.child_max_x[i] = quantise(chi[0], 0, f32::ceil);
-            node.child_max_y[i] = quantise(chi[1], 1, f32::ceil);
-            node.child_max_z[i] = quantise(chi[2], 2, f32::ceil);
+            let quantise = |v: f32, a: usize, up: bool| steps((v - lo[a]) * inverse[a], up);
+            node.child_min_x[i] = quantise(clo[0], 0, false);
+            node.child_min_y[i] = quantise(clo[1], 1, false);
+            node.child_min_z[i] = quantise(clo[2], 2, false);
+            node.child_max_x[i] = quantise(chi[0], 0, true);
+            node.child_max_y[i] = quantise(chi[1], 1, true);
+            node.child_max_z[i] = quantise(chi[2], 2, true);
             if self.choices.at(child as usize, 0).choice() == Choice::Leaf {
                 let count = self.push_primitives(child as usize);
                 // The count in unary in the top three bits, the first primitive's offset below.
@@ -362,6 +374,25 @@ mod tests {
                 ]
             })
             .collect()
+    }
+
+    /// Rounding to steps by truncation is `floor` and `ceil`, clamped, on every kind of value.
+    #[test]
+    fn steps_round_as_floor_and_ceil() {
+        let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 254.5, 255.0, 255.5, 300.0, 1e10, -1e10];
+        values.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN_POSITIVE,
+            2.0f32.powi(31),
+            8_388_609.0,
+        ]);
+        values.extend((0..2000).map(|k| k as f32 * 0.1379 - 20.0));
+        for v in values {
+            assert_eq!(steps(v, false), v.floor().clamp(0.0, QUANTA) as u8, "floor {v}");
+            assert_eq!(steps(v, true), v.ceil().clamp(0.0, QUANTA) as u8, "ceil {v}");
+        }
     }
 
     /// The collapse gives exactly obvhs's tree: the same nodes (boxes, exponents, masks, child and
