@@ -199,15 +199,15 @@ fn leaf_subtree(node: &Bvh2Node) -> Subtree {
 /// The cheapest way to give `left` and `right` together `slots + 2` slots (the left `k + 1`, the right
 /// `slots - k + 1`), if cheaper than `bound`: its cost and `k`, the first `k` on a tie.
 fn cheapest_split(left: &Subtree, right: &Subtree, slots: usize, bound: f32) -> Option<(f32, usize)> {
-    let mut best = None;
-    let mut below = bound;
+    let (mut below, mut best) = (bound, usize::MAX);
     for k in 0..=slots {
         let c = left.cost[k] + right.cost[slots - k];
-        if c < below {
-            (below, best) = (c, Some(k));
-        }
+        // Selected rather than branched on: which split wins is what the branch predictor cannot know.
+        let cheaper = c < below;
+        below = if cheaper { c } else { below };
+        best = if cheaper { k } else { best };
     }
-    best.map(|k| (below, k))
+    (best != usize::MAX).then_some((below, best))
 }
 
 /// `v` rounded down (`up`: up) to a whole number, clamped to `0..=255`: exactly `v.floor()` (`v.ceil()`)
