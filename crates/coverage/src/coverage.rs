@@ -278,8 +278,8 @@ fn or_bits(mut a: Vec<u64>, b: Vec<u64>) -> Vec<u64> {
     a
 }
 
-/// Bit `s` of a sample bitset (sample `s` in bit `s % 64` of word `s / 64`).
-fn bit(bits: &[u64], s: u32) -> bool {
+/// Bit `s` of a bitset (of samples, or clusters: `s` in bit `s % 64` of word `s / 64`).
+pub(crate) fn bit(bits: &[u64], s: u32) -> bool {
     bits[s as usize / 64] >> (s % 64) & 1 == 1
 }
 

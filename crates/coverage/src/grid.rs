@@ -35,9 +35,8 @@ pub(crate) struct PointGrid {
     cluster_box: Vec<(DVec3, DVec3)>,
 }
 
-/// A cluster of a [`PointGrid`]: its number, its points and their positions, and their bounding box.
+/// A cluster of a [`PointGrid`]: its points and their positions, and their bounding box.
 pub(crate) struct Cluster<'g> {
-    pub(crate) index: usize,
     /// Where its points start in the grid's order of all points ([`PointGrid::ids`]).
     pub(crate) first: usize,
     pub(crate) ids: &'g [u32],
@@ -183,25 +182,30 @@ impl PointGrid {
         self.cluster_end.len()
     }
 
-    /// Whether cell `(i, j, k)` holds no point.
-    pub(crate) fn is_empty(&self, cell: [usize; 3]) -> bool {
-        let c = self.flat(cell);
-        self.cluster_start[c] == self.cluster_start[c + 1]
+    /// Number of cells.
+    pub(crate) fn cell_count(&self) -> usize {
+        self.cluster_start.len() - 1
     }
 
-    /// The clusters of one cell.
-    pub(crate) fn clusters_in(&self, cell: [usize; 3]) -> impl Iterator<Item = Cluster<'_>> + '_ {
-        let c = self.flat(cell);
-        (self.cluster_start[c] as usize..self.cluster_start[c + 1] as usize).map(|k| self.cluster(k))
+    /// The numbers of the clusters of the cell whose [`PointGrid::flat`] index is `c` (none for a cell
+    /// without points).
+    pub(crate) fn cluster_range(&self, c: usize) -> std::ops::Range<usize> {
+        self.cluster_start[c] as usize..self.cluster_start[c + 1] as usize
+    }
+
+    /// The points of cluster `k`, as positions in the grid's order ([`PointGrid::ids`]).
+    pub(crate) fn cluster_points(&self, k: usize) -> std::ops::Range<usize> {
+        let first = if k == 0 { 0 } else { self.cluster_end[k - 1] as usize };
+        first..self.cluster_end[k] as usize
     }
 
     /// Cluster `k`.
     pub(crate) fn cluster(&self, k: usize) -> Cluster<'_> {
-        let first = if k == 0 { 0 } else { self.cluster_end[k - 1] as usize };
-        let range = first..self.cluster_end[k] as usize;
+        let range = self.cluster_points(k);
+        let first = range.start;
         let (lo, hi) = self.cluster_box[k];
         let (ids, positions) = (&self.ids[range.clone()], &self.positions[range]);
-        Cluster { index: k, first, ids, positions, lo, hi }
+        Cluster { first, ids, positions, lo, hi }
     }
 
     /// Where the points of `cell` lie in `ids`.
@@ -256,10 +260,11 @@ mod tests {
         let mut seen = vec![0u32; points.len()];
         let mut clusters = 0;
         for cell in PointGrid::cells(grid.dims.map(|n| [0, n - 1])) {
-            let mut in_cell: Vec<u32> = grid.clusters_in(cell).flat_map(|c| c.ids.to_vec()).collect();
+            let numbers = grid.cluster_range(grid.flat(cell));
+            assert_eq!(numbers.start, clusters, "clusters are numbered cell after cell");
+            let mut in_cell: Vec<u32> = numbers.clone().flat_map(|k| grid.cluster(k).ids.to_vec()).collect();
             assert_eq!(in_cell, grid.points_in(cell), "a cell's clusters are its points, in order");
-            for cluster in grid.clusters_in(cell) {
-                assert_eq!(cluster.index, clusters);
+            for cluster in numbers.map(|k| grid.cluster(k)) {
                 clusters += 1;
                 assert!(!cluster.ids.is_empty() && cluster.ids.len() <= CLUSTER_POINTS);
                 for (&id, &p) in cluster.ids.iter().zip(cluster.positions) {

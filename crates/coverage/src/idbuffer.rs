@@ -14,7 +14,9 @@ use crate::scan::{self, Resolved, Seen};
 /// pixel must be cast, and its ID buffer at those pixels.
 pub(crate) struct Scratch {
     candidates: Vec<(Resolved, Sight)>,
-    /// Per pixel (row-major), mm along its ray; 0 for a pixel no candidate projects into.
+    /// Per pixel (row-major), mm along its ray; 0 for a pixel no candidate projects into. All zeros
+    /// between views: a view sets the candidates' pixels and clears them after it, instead of clearing
+    /// all 16 k of them before.
     limits: Vec<f32>,
     ids: IdBuffer,
 }
@@ -47,6 +49,10 @@ pub(crate) fn seen_by_view(
     let view = camera.view();
     let proven_hidden = gather(scene, index, surface, camera, tolerance_mm, seen, scratch);
     let Scratch { candidates, limits, ids } = scratch;
+    if candidates.is_empty() {
+        // Nothing to decide (a view of surface seen all over): no ray to cast.
+        return proven_hidden;
+    }
     cast_wanted(scene, view, limits, ids);
     for (r, sight) in candidates.iter() {
         let (px, i) = (r.pixel, pixel_index(view, r.pixel));
@@ -62,6 +68,10 @@ pub(crate) fn seen_by_view(
         {
             seen.set_occluder(r, triangle);
         }
+    }
+    // Back to all zeros for the next view, at the few pixels that were asked.
+    for (r, _) in candidates.iter() {
+        limits[pixel_index(view, r.pixel)] = 0.0;
     }
     proven_hidden
 }
@@ -129,7 +139,6 @@ fn gather(
     let view = camera.view();
     let Scratch { candidates, limits, .. } = scratch;
     candidates.clear();
-    limits.clear();
     limits.resize(view.pixel_count(), 0.0);
     let mut hidden = 0;
     scan::for_each_resolved(index, surface, camera, seen, |r| {
@@ -244,9 +253,13 @@ mod tests {
                 "pass {i}, view {view:?}"
             );
             seen_total += limited.iter().map(|w| w.count_ones()).sum::<u32>();
-            // What the limits left out: asked pixels whose hit lies beyond their limit.
-            let asked = scratch.limits.iter().enumerate().filter(|&(_, &l)| l > 0.0);
-            for (p, _) in asked {
+            assert!(scratch.limits.iter().all(|&l| l == 0.0), "the limits are cleared after each view");
+            // What the limits left out: asked pixels (the candidates') whose hit lies beyond their limit.
+            let mut asked: Vec<usize> =
+                scratch.candidates.iter().map(|(r, _)| pixel_index(view, r.pixel)).collect();
+            asked.sort_unstable();
+            asked.dedup();
+            for p in asked {
                 cast_pixels += 1;
                 cut_short +=
                     usize::from(scratch.ids.triangles()[p] == NO_HIT && full.triangles()[p] != NO_HIT);

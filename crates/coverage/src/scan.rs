@@ -4,17 +4,18 @@
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::Surface;
 use crate::camera::{Camera, Pixel};
-use crate::grid::PointGrid;
+use crate::coverage::bit;
 use crate::pass::{NOT_IN_PASS, PassIndex};
 
 /// What the views of a pass have seen so far, shared by the threads measuring them: one bit per surface
-/// sample (sample `s` in bit `s % 64` of word `s / 64`), and one per cluster of the sample grid in which
-/// every sample of the pass is seen. Seen samples stay seen, so a done cluster stays done, and its scan can
-/// be skipped. Whatever order the threads set bits in, the bits in the end are the union of what each view
-/// sees, since a view's decision about a sample depends on no other sample: a bit set early only spares
+/// sample (sample `s` in bit `s % 64` of word `s / 64`), one per cluster of the sample grid in which
+/// every sample of the pass is seen, and one per cell of the grid all of whose clusters are so. Seen
+/// samples stay seen, so a done cluster or cell stays done, and its scan can be skipped. Whatever order
+/// the threads set bits in, the bits in the end are the union of what each view sees, since a view's decision about a sample depends on no other sample: a bit set early only spares
 /// the views after it their work on that sample.
 ///
 /// It also keeps, per sample (in the grid's order, as a scan meets them), a triangle last seen in front of
@@ -23,6 +24,7 @@ use crate::pass::{NOT_IN_PASS, PassIndex};
 pub(crate) struct Seen {
     samples: Vec<AtomicU64>,
     done_clusters: Vec<AtomicU64>,
+    done_cells: Vec<AtomicU64>,
     occluders: Vec<AtomicU32>,
 }
 
@@ -36,13 +38,25 @@ impl Seen {
         Self::after(surface, &vec![0; surface.sample_count().div_ceil(64)])
     }
 
-    /// The samples set in `before` (sample `s` in bit `s % 64` of word `s / 64`) seen, no occluder known.
+    /// The samples set in `before` (sample `s` in bit `s % 64` of word `s / 64`) seen, no occluder known;
+    /// the clusters and cells whose samples `before` holds every one of done from the start. A pass
+    /// measured on top of another that saw nearly everything (the fly-over's 90° repeat) then scans
+    /// only the few cells with something left to see.
     pub(crate) fn after(surface: &Surface<'_>, before: &[u64]) -> Self {
+        let grid = surface.grid();
         let occluders = (0..surface.sample_count()).map(|_| AtomicU32::new(NO_OCCLUDER)).collect();
-        let done_clusters = (0..surface.grid().cluster_count().div_ceil(64)).map(|_| AtomicU64::new(0));
+        let anything_seen = before.iter().any(|&w| w != 0);
+        let all_seen = |k: usize| grid.cluster_points(k).all(|g| bit(before, grid.ids()[g]));
+        let done_clusters = bits_where(grid.cluster_count(), |k| anything_seen && all_seen(k));
+        let done_cells = bits_where(grid.cell_count(), |c| {
+            let mut clusters = grid.cluster_range(c);
+            anything_seen && !clusters.is_empty() && clusters.all(|k| bit(&done_clusters, k as u32))
+        });
+        let atomic = |bits: Vec<u64>| bits.into_iter().map(AtomicU64::new).collect();
         Self {
             samples: before.iter().map(|&w| AtomicU64::new(w)).collect(),
-            done_clusters: done_clusters.collect(),
+            done_clusters: atomic(done_clusters),
+            done_cells: atomic(done_cells),
             occluders,
         }
     }
@@ -90,6 +104,16 @@ fn set(bits: &[AtomicU64], i: usize) {
     bits[i / 64].fetch_or(1 << (i % 64), Ordering::Relaxed);
 }
 
+/// `count` bits, bit `i` set where `pick(i)`, 64 to a word; the words made in parallel.
+fn bits_where(count: usize, pick: impl Fn(usize) -> bool + Sync) -> Vec<u64> {
+    (0..count.div_ceil(64))
+        .into_par_iter()
+        .map(|w| {
+            (w * 64..count.min(w * 64 + 64)).filter(|&i| pick(i)).fold(0, |word, i| word | 1 << (i % 64))
+        })
+        .collect()
+}
+
 /// A sample of a pass that a view resolves, as a scan finds it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub(crate) struct Resolved {
@@ -129,49 +153,79 @@ pub(crate) fn for_each_resolved(
     seen: &Seen,
     mut candidate: impl FnMut(Resolved),
 ) -> usize {
-    let mut read = 0;
     let grid = surface.grid();
+    let (lo, hi) = camera.reach().bounds();
+    let [[i0, i1], [j0, j1], [k0, k1]] = grid.cells_overlapping(lo, hi);
+    let mut read = 0;
+    for k in k0..=k1 {
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                read += scan_cell(index, surface, camera, seen, [i, j, k], &mut candidate);
+            }
+        }
+    }
+    read
+}
+
+/// [`for_each_resolved`] in one cell of the sample grid; marks the cell done when every cluster in it
+/// is. Returns how many samples it read.
+fn scan_cell(
+    index: &PassIndex,
+    surface: &Surface<'_>,
+    camera: &Camera,
+    seen: &Seen,
+    cell: [usize; 3],
+    candidate: &mut impl FnMut(Resolved),
+) -> usize {
+    let grid = surface.grid();
+    let c = grid.flat(cell);
+    // Most cells of a view's box are off the surface, or done: the cheapest tests first.
+    let clusters = grid.cluster_range(c);
+    if clusters.is_empty() || is_set(&seen.done_cells, c) {
+        return 0;
+    }
     let reach = camera.reach();
-    let (lo, hi) = reach.bounds();
-    for cell in PointGrid::cells(grid.cells_overlapping(lo, hi)) {
-        // Most cells of a view's box are off the surface: the emptiness test is the cheaper one.
-        if grid.is_empty(cell) {
+    let (cell_lo, cell_hi) = grid.cell_box(cell);
+    if !reach.may_hold(cell_lo, cell_hi) {
+        return 0;
+    }
+    let (mut read, mut cell_done) = (0, true);
+    for k in clusters {
+        if is_set(&seen.done_clusters, k) {
             continue;
         }
-        let (cell_lo, cell_hi) = grid.cell_box(cell);
-        if !reach.may_hold(cell_lo, cell_hi) {
+        // A cluster with no sample in the pass has nothing left to see either.
+        let Some(cone) = index.cone(k) else { continue };
+        let cluster = grid.cluster(k);
+        let (lo, hi) = (cluster.lo, cluster.hi);
+        if !camera.may_resolve(cluster.ball(), lo, hi, cone) || !reach.may_hold(lo, hi) {
+            cell_done = false;
             continue;
         }
-        for cluster in grid.clusters_in(cell) {
-            let k = cluster.index;
-            if is_set(&seen.done_clusters, k) {
+        let mut unseen = false;
+        read += cluster.ids.len();
+        for (g, (&s, &p)) in (cluster.first..).zip(cluster.ids.iter().zip(cluster.positions)) {
+            // Cheapest first: the seen bits are the smallest array, the owners come next.
+            if seen.has(s) {
                 continue;
             }
-            let Some(cone) = index.cone(k) else { continue };
-            let (lo, hi) = (cluster.lo, cluster.hi);
-            if !camera.may_resolve(cluster.ball(), lo, hi, cone) || !reach.may_hold(lo, hi) {
+            let t = index.owner_at(g);
+            if t == NOT_IN_PASS {
                 continue;
             }
-            let mut unseen = false;
-            read += cluster.ids.len();
-            for (g, (&s, &p)) in (cluster.first..).zip(cluster.ids.iter().zip(cluster.positions)) {
-                // Cheapest first: the seen bits are the smallest array, the owners come next.
-                if seen.has(s) {
-                    continue;
-                }
-                let t = index.owner_at(g);
-                if t == NOT_IN_PASS {
-                    continue;
-                }
-                unseen = true;
-                if let Some(pixel) = camera.resolve(p, || index.normal_at(g)) {
-                    candidate(Resolved { sample: s, at: g as u32, triangle: t, pixel });
-                }
-            }
-            if !unseen {
-                set(&seen.done_clusters, k);
+            unseen = true;
+            if let Some(pixel) = camera.resolve(p, || index.normal_at(g)) {
+                candidate(Resolved { sample: s, at: g as u32, triangle: t, pixel });
             }
         }
+        if unseen {
+            cell_done = false;
+        } else {
+            set(&seen.done_clusters, k);
+        }
+    }
+    if cell_done {
+        set(&seen.done_cells, c);
     }
     read
 }
@@ -189,6 +243,51 @@ mod tests {
     fn the_scan_finds_every_resolved_sample_and_looks_at_few() {
         let params = CoverageParams::default();
         with_small_passes(5, &params, |surface, passes| check_scan(surface, passes, &params));
+    }
+
+    /// Clusters and cells whose samples were all seen before a pass are done from its start, and only
+    /// those: on the small phantom's surface, every sample of every other cell seen before but one.
+    #[test]
+    fn what_was_seen_before_a_pass_is_done_from_its_start() {
+        let params = CoverageParams::default();
+        with_small_passes(1000, &params, |surface, _| {
+            let grid = surface.grid();
+            let cells: Vec<usize> =
+                (0..grid.cell_count()).filter(|&c| !grid.cluster_range(c).is_empty()).collect();
+            let picked: Vec<usize> = cells.iter().copied().step_by(2).collect();
+            let mut before = vec![0u64; surface.sample_count().div_ceil(64)];
+            for k in picked.iter().flat_map(|&c| grid.cluster_range(c)) {
+                for g in grid.cluster_points(k) {
+                    let s = grid.ids()[g] as usize;
+                    before[s / 64] |= 1 << (s % 64);
+                }
+            }
+            // One sample of the first picked cell's first cluster is left unseen.
+            let (left_cell, left_cluster) = (picked[0], grid.cluster_range(picked[0]).start);
+            let s = grid.ids()[grid.cluster_points(left_cluster).start] as usize;
+            before[s / 64] &= !(1 << (s % 64));
+            let seen = Seen::after(surface, &before);
+            let (mut done_cells, mut done_clusters) = (0, 0);
+            for &c in &cells {
+                let was_picked = picked.binary_search(&c).is_ok();
+                assert_eq!(is_set(&seen.done_cells, c), was_picked && c != left_cell, "cell {c}");
+                done_cells += usize::from(is_set(&seen.done_cells, c));
+                for k in grid.cluster_range(c) {
+                    assert_eq!(
+                        is_set(&seen.done_clusters, k),
+                        was_picked && k != left_cluster,
+                        "cluster {k}"
+                    );
+                    done_clusters += usize::from(is_set(&seen.done_clusters, k));
+                }
+            }
+            assert!(
+                done_cells > 100 && done_clusters > done_cells,
+                "{done_cells} cells, {done_clusters} clusters"
+            );
+            let nothing = Seen::after(surface, &vec![0; before.len()]);
+            assert!((0..grid.cell_count()).all(|c| !is_set(&nothing.done_cells, c)));
+        });
     }
 
     fn check_scan(surface: &Surface<'_>, passes: &[Pass<'_>], params: &CoverageParams) {
