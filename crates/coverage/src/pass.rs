@@ -187,19 +187,24 @@ fn whole_owners(mesh: &SurfaceMesh, samples: &Samples) -> Vec<u32> {
 /// Per whole-surface sample, the part's first triangle (by index) that contains it, or [`NOT_IN_PASS`];
 /// `to_whole[t]` is the whole-surface triangle part triangle `t` comes from.
 fn part_owners(surface: &Surface<'_>, part: &SurfaceMesh, to_whole: &[u32]) -> Vec<u32> {
-    let samples = surface.samples();
-    let owner: Vec<AtomicU32> = (0..samples.len()).map(|_| AtomicU32::new(NOT_IN_PASS)).collect();
+    let (samples, whole) = (surface.samples(), surface.mesh());
+    let owner: Vec<AtomicU32> =
+        (0..samples.len()).into_par_iter().map(|_| AtomicU32::new(NOT_IN_PASS)).collect();
     // Pieces of one triangle are checked on any thread, in any order: the lowest containing one wins,
     // as NOT_IN_PASS is above every triangle index.
     to_whole.par_iter().enumerate().for_each(|(t, &id)| {
         let corners = part.corners(t);
+        let Some(piece) = Piece::of(corners) else { return };
+        // Most of a part's triangles are whole-surface triangles the split did not cut: such a piece
+        // contains every sample of its triangle, as the test below would find one by one.
+        let uncut = corners == whole.corners(id as usize);
         for s in samples.of_triangle(id as usize) {
-            if contains(corners, samples.position(s)) {
+            if uncut || piece.contains(samples.position(s)) {
                 owner[s as usize].fetch_min(t as u32, Ordering::Relaxed);
             }
         }
     });
-    owner.into_iter().map(AtomicU32::into_inner).collect()
+    owner.into_par_iter().map(AtomicU32::into_inner).collect()
 }
 
 impl NormalCone {
@@ -214,36 +219,82 @@ impl NormalCone {
     }
 }
 
-/// Whether `p` (on the plane of the whole-surface triangle a part triangle comes from) lies in the part
-/// triangle `[a, b, c]`, by its barycentric coordinates in the triangle's plane.
-fn contains([a, b, c]: [DVec3; 3], p: DVec3) -> bool {
-    let (e1, e2, q) = (b - a, c - a, p - a);
-    let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
-    let det = d11 * d22 - d12 * d12;
-    if det <= 0.0 {
-        return false;
+/// A part triangle `[a, b, c]` made ready for [`Piece::contains`]: its edges from `a` and the terms of
+/// the barycentric coordinates in its plane.
+struct Piece {
+    a: DVec3,
+    e1: DVec3,
+    e2: DVec3,
+    d11: f64,
+    d12: f64,
+    d22: f64,
+    det: f64,
+}
+
+impl Piece {
+    /// `None` for a degenerate triangle, which contains no point.
+    fn of([a, b, c]: [DVec3; 3]) -> Option<Self> {
+        let (e1, e2) = (b - a, c - a);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        (det > 0.0).then_some(Self { a, e1, e2, d11, d12, d22, det })
     }
-    let (q1, q2) = (q.dot(e1), q.dot(e2));
-    let u = (d22 * q1 - d12 * q2) / det;
-    let v = (d11 * q2 - d12 * q1) / det;
-    let off_plane = (q - e1 * u - e2 * v).length();
-    u >= -BARYCENTRIC_SLACK
-        && v >= -BARYCENTRIC_SLACK
-        && u + v <= 1.0 + BARYCENTRIC_SLACK
-        && off_plane <= PLANE_SLACK_MM
+
+    /// Whether `p` (on the plane of the whole-surface triangle the piece comes from) lies in it, by its
+    /// barycentric coordinates in the piece's plane.
+    fn contains(&self, p: DVec3) -> bool {
+        let q = p - self.a;
+        let (q1, q2) = (q.dot(self.e1), q.dot(self.e2));
+        let u = (self.d22 * q1 - self.d12 * q2) / self.det;
+        let v = (self.d11 * q2 - self.d12 * q1) / self.det;
+        let off_plane = (q - self.e1 * u - self.e2 * v).length();
+        u >= -BARYCENTRIC_SLACK
+            && v >= -BARYCENTRIC_SLACK
+            && u + v <= 1.0 + BARYCENTRIC_SLACK
+            && off_plane <= PLANE_SLACK_MM
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::CoverageParams;
+    use crate::testing::with_small_passes;
+
+    /// Owners found with the shortcut for uncut triangles are those the containment test finds for every
+    /// sample: for both halves of the small phantom's fly-over, where the split cuts some triangles.
+    #[test]
+    fn uncut_triangles_own_what_the_containment_test_gives_them() {
+        with_small_passes(1000, &CoverageParams::default(), |surface, passes| {
+            let samples = surface.samples();
+            for pass in &passes[1..] {
+                let (part, to_whole) = (pass.scene.mesh(), pass.to_whole.expect("a half is a part"));
+                let mut by_test = vec![NOT_IN_PASS; samples.len()];
+                for (t, &id) in to_whole.iter().enumerate() {
+                    let Some(piece) = Piece::of(part.corners(t)) else { continue };
+                    for s in samples.of_triangle(id as usize) {
+                        if piece.contains(samples.position(s)) {
+                            by_test[s as usize] = by_test[s as usize].min(t as u32);
+                        }
+                    }
+                }
+                assert_eq!(part_owners(surface, part, to_whole), by_test);
+                let cut = (0..to_whole.len())
+                    .filter(|&t| part.corners(t) != surface.mesh().corners(to_whole[t] as usize))
+                    .count();
+                let owned = by_test.iter().filter(|&&t| t != NOT_IN_PASS).count();
+                assert!(cut > 100 && owned * 3 > samples.len(), "{cut} cut triangles, {owned} owned samples");
+            }
+        });
+    }
 
     #[test]
     fn containment_of_points_in_a_piece() {
-        let piece = [DVec3::ZERO, DVec3::X, DVec3::Y];
-        assert!(contains(piece, DVec3::new(0.2, 0.3, 0.0)));
-        assert!(contains(piece, DVec3::new(0.5, 0.5, 0.0)), "on the edge");
-        assert!(!contains(piece, DVec3::new(0.6, 0.5, 0.0)));
-        assert!(!contains(piece, DVec3::new(0.2, 0.3, 0.05)), "off the plane");
-        assert!(!contains([DVec3::ZERO, DVec3::X, DVec3::X * 2.0], DVec3::X), "degenerate");
+        let piece = Piece::of([DVec3::ZERO, DVec3::X, DVec3::Y]).expect("not degenerate");
+        assert!(piece.contains(DVec3::new(0.2, 0.3, 0.0)));
+        assert!(piece.contains(DVec3::new(0.5, 0.5, 0.0)), "on the edge");
+        assert!(!piece.contains(DVec3::new(0.6, 0.5, 0.0)));
+        assert!(!piece.contains(DVec3::new(0.2, 0.3, 0.05)), "off the plane");
+        assert!(Piece::of([DVec3::ZERO, DVec3::X, DVec3::X * 2.0]).is_none(), "degenerate");
     }
 }

@@ -7,7 +7,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::Surface;
-use crate::camera::{Camera, Pixel};
+use crate::camera::{Camera, Pixel, Reach};
 use crate::coverage::bit;
 use crate::pass::{NOT_IN_PASS, PassIndex};
 
@@ -154,25 +154,26 @@ pub(crate) fn for_each_resolved(
     mut candidate: impl FnMut(Resolved),
 ) -> usize {
     let grid = surface.grid();
-    let (lo, hi) = camera.reach().bounds();
+    let reach = camera.reach();
+    let (lo, hi) = reach.bounds();
     let [[i0, i1], [j0, j1], [k0, k1]] = grid.cells_overlapping(lo, hi);
     let mut read = 0;
     for k in k0..=k1 {
         for j in j0..=j1 {
             for i in i0..=i1 {
-                read += scan_cell(index, surface, camera, seen, [i, j, k], &mut candidate);
+                read += scan_cell(index, surface, (camera, &reach), seen, [i, j, k], &mut candidate);
             }
         }
     }
     read
 }
 
-/// [`for_each_resolved`] in one cell of the sample grid; marks the cell done when every cluster in it
-/// is. Returns how many samples it read.
+/// [`for_each_resolved`] in one cell of the sample grid, for `camera` and its reach; marks the cell done
+/// when every cluster in it is. Returns how many samples it read.
 fn scan_cell(
     index: &PassIndex,
     surface: &Surface<'_>,
-    camera: &Camera,
+    (camera, reach): (&Camera, &Reach),
     seen: &Seen,
     cell: [usize; 3],
     candidate: &mut impl FnMut(Resolved),
@@ -184,7 +185,6 @@ fn scan_cell(
     if clusters.is_empty() || is_set(&seen.done_cells, c) {
         return 0;
     }
-    let reach = camera.reach();
     let (cell_lo, cell_hi) = grid.cell_box(cell);
     if !reach.may_hold(cell_lo, cell_hi) {
         return 0;
