@@ -80,7 +80,7 @@ pub(crate) fn seen_by_view(
 /// clinical phantom's fly-through, where four in five of a view's candidates are hidden (mostly behind
 /// haustral folds), 8 steps prove about 93 % of those that have an occluder hidden; 1 step (the occluder
 /// itself) 28 %, 4 steps 84 %, 16 steps 95 %.
-const WALK_STEPS: u32 = 8;
+pub(crate) const WALK_STEPS: u32 = 8;
 
 /// How far beyond the tolerance in front of a sample's plane a hit must stand to prove the sample hidden:
 /// far above the rounding of the hit point (depths in `f32`, about 1e-5 mm at 100 mm).

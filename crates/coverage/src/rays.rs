@@ -6,13 +6,16 @@ use glam::DVec3;
 
 use crate::Surface;
 use crate::camera::Camera;
+use crate::idbuffer::WALK_STEPS;
 use crate::pass::PassIndex;
 use crate::scan::{Seen, for_each_resolved};
 
 /// Marks in `seen` (what the pass's views have seen) the samples the camera sees: each sample of the pass
 /// that the shared scan finds resolved ([`for_each_resolved`]) is kept when nothing on its line of sight
-/// stands more than `tolerance_mm` in front of its triangle's plane ([`unoccluded`]). Samples already set
+/// stands more than `tolerance_mm` in front of its triangle's plane ([`occluder`]). Samples already set
 /// cost no ray: a thread runs its views one after the other, and each sees much of what the one before saw.
+/// A triangle found in front of a sample is kept for the views after: a walk from it mostly finds the one
+/// in front in the next view too, and proves the sample hidden without a traversal.
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,
@@ -25,21 +28,32 @@ pub(crate) fn seen_by_view(
     for_each_resolved(index, surface, camera, seen, |r| sees.push(r));
     for r in sees {
         let (p, normal) = (r.position(surface), r.normal(index));
-        if unoccluded(scene, camera.position(), p, normal, tolerance_mm) {
-            seen.mark(r.sample);
+        match occluder(scene, camera.position(), (p, normal), tolerance_mm, seen.occluder(&r)) {
+            None => seen.mark(r.sample),
+            Some(found) => seen.set_occluder(&r, found),
         }
     }
 }
 
-/// Whether nothing on the line of sight from the camera to `p` (unit normal `normal`) stands more than
-/// `tolerance_mm` in front of `p`'s plane. A point of the segment stands the farther in front the nearer
-/// it is to the camera (when the camera is in front of the plane, as for every resolved sample), so those
-/// that stand more than the tolerance in front are exactly the first stretch of it, up to
-/// [`occluding_stretch_mm`]: an occlusion query along that stretch, which stops at the first triangle it
-/// meets, decides. Cast from the camera, so the ray never starts on the surface it asks about.
-fn unoccluded(scene: &Scene<'_>, camera: DVec3, p: DVec3, normal: DVec3, tolerance_mm: f64) -> bool {
-    let towards = p - camera;
-    !scene.occluded(camera, towards, occluding_stretch_mm(camera, p, normal, tolerance_mm))
+/// A triangle on the line of sight from the camera to `p` (unit normal `normal`) standing more than
+/// `tolerance_mm` in front of `p`'s plane, or `None` when there is none. A point of the segment stands the
+/// farther in front the nearer it is to the camera (when the camera is in front of the plane, as for
+/// every resolved sample), so those that stand more than the tolerance in front are exactly the first
+/// stretch of it, up to [`occluding_stretch_mm`]: an occlusion query along that stretch, which stops at
+/// the first triangle it meets, decides. A walk from the triangle `known` in front of the sample before
+/// ([`Scene::walk_to_occluder`]) asks the same question first, and answers it when it finds one. Cast
+/// from the camera, so the ray never starts on the surface it asks about.
+fn occluder(
+    scene: &Scene<'_>,
+    camera: DVec3,
+    (p, normal): (DVec3, DVec3),
+    tolerance_mm: f64,
+    known: Option<u32>,
+) -> Option<u32> {
+    let (towards, stretch) = (p - camera, occluding_stretch_mm(camera, p, normal, tolerance_mm));
+    known
+        .and_then(|start| scene.walk_to_occluder(camera, towards, stretch, start, WALK_STEPS))
+        .or_else(|| scene.occluder(camera, towards, stretch))
 }
 
 /// How far from the camera, along its line of sight to `p`, reach the points standing more than

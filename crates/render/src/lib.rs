@@ -17,7 +17,9 @@
 //! that share culling and triangle set-up; every ray still gets exactly the answer that the one-ray query
 //! [`Scene::first_hit`] gives for it (the nearest hit, ties broken by BVH slot), and the output is the same
 //! on any number of threads. Single rays can also be cut short: [`Scene::first_hit_within`] looks no
-//! farther than a distance, [`Scene::occluded`] only asks whether anything lies that near.
+//! farther than a distance, [`Scene::occluded`] only asks whether anything lies that near
+//! ([`Scene::occluder`] names a triangle that does, and [`Scene::walk_to_occluder`] proves it by a walk
+//! across the mesh).
 //!
 //! ```
 //! use flyover_mesh::{extract_surface, MeshParams};

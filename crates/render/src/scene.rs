@@ -167,11 +167,32 @@ impl<'m> Scene<'m> {
     /// meets instead of looking for the nearest. True exactly when [`Scene::first_hit_within`] gives a hit;
     /// false for a zero or non-finite direction.
     pub fn occluded(&self, origin: DVec3, direction: DVec3, max_mm: f64) -> bool {
-        let ray = direction.try_normalize().and_then(|d| ray_of(origin, d));
-        let (Some(max_t), Some((o, d))) = (reach(max_mm), ray) else {
-            return false;
-        };
-        with_stack(|stack| self.trace_ray(o, d, max_t, Stop::AtFirst, stack)).1 != NO_SLOT
+        self.occluder(origin, direction, max_mm).is_some()
+    }
+
+    /// The query [`Scene::occluded`] asks, answered with the mesh triangle it stopped at (a triangle on
+    /// the ray no farther than `max_mm`, not necessarily the nearest), or `None` when it is false.
+    pub fn occluder(&self, origin: DVec3, direction: DVec3, max_mm: f64) -> Option<u32> {
+        let (max_t, (o, d)) = (reach(max_mm)?, occlusion_ray(origin, direction)?);
+        let (_, slot) = with_stack(|stack| self.trace_ray(o, d, max_t, Stop::AtFirst, stack));
+        (slot != NO_SLOT).then(|| self.mesh_ids[slot as usize])
+    }
+
+    /// A triangle on the ray from `origin` along `direction` (any non-zero length) no farther than
+    /// `max_mm`, looked for by walking across the mesh from triangle `start` as [`Scene::walk_pixel`]
+    /// walks, at most `steps` triangles; `None` when the walk finds none so near. Whenever it gives one,
+    /// [`Scene::occluded`] is true for the same question, by the very test its traversal applies: a
+    /// proof of occlusion at the cost of a few triangles.
+    pub fn walk_to_occluder(
+        &self,
+        origin: DVec3,
+        direction: DVec3,
+        max_mm: f64,
+        start: u32,
+        steps: u32,
+    ) -> Option<u32> {
+        let (max_t, (o, d)) = (reach(max_mm)?, occlusion_ray(origin, direction)?);
+        self.walk(o, d, start, steps).filter(|&(_, t)| t <= max_t).map(|(id, _)| id)
     }
 
     /// The first hit no farther than `max_t` of the ray from `origin` along the unit `direction`, taken
@@ -202,6 +223,11 @@ impl<'m> Scene<'m> {
     /// triangle in one view mostly meets it, or one a few steps away, in the next view from nearby.
     pub fn walk_pixel(&self, rays: &PixelRays, x: u32, y: u32, start: u32, steps: u32) -> Option<(u32, f32)> {
         let (o, d) = ray_of(rays.origin(), rays.direction_of(x, y)?)?;
+        self.walk(o, d, start, steps)
+    }
+
+    /// The walk of [`Scene::walk_pixel`] along the `f32` ray from `o` along unit `d`.
+    fn walk(&self, o: [f32; 3], d: [f32; 3], start: u32, steps: u32) -> Option<(u32, f32)> {
         let walk = self.walk.get_or_init(|| Walk::new(self.mesh, &self.mesh_ids));
         let mut slot = *walk.slot_of.get(start as usize)?;
         for _ in 0..steps {
@@ -333,6 +359,12 @@ enum Stop {
 /// would disable every cull), where no hit can count.
 fn reach(max_mm: f64) -> Option<f32> {
     (max_mm > 0.0).then_some(max_mm as f32)
+}
+
+/// The `f32` ray of an occlusion query along `direction` (any non-zero length), `None` for a zero or
+/// non-finite one.
+fn occlusion_ray(origin: DVec3, direction: DVec3) -> Option<([f32; 3], [f32; 3])> {
+    direction.try_normalize().and_then(|d| ray_of(origin, d))
 }
 
 /// A ray in the kernel's `f32`: origin and the given (unit) direction, `None` if either is not finite.
@@ -508,6 +540,42 @@ mod tests {
             None,
             "no such triangle"
         );
+    }
+
+    /// A walk to an occluder answers the occlusion query when it finds one, and the query's own
+    /// triangle lies on its segment: segments from a point above a height field down to points on it,
+    /// each ending short of its surface by a tenth of a millimetre or reaching past it.
+    #[test]
+    fn a_walk_to_an_occluder_proves_what_the_occlusion_query_finds() {
+        let mesh = height_field(40);
+        let scene = Scene::new(&mesh).unwrap();
+        let origin = DVec3::new(19.5, 19.5, 30.0);
+        let start = 2 * (19 * 39 + 19);
+        let (mut proven, mut occluded, mut clear) = (0, 0, 0);
+        for (i, j) in (2..38).flat_map(|j| (2..38).map(move |i| (i, j))) {
+            let target = DVec3::new(i as f64 + 0.3, j as f64 + 0.6, 0.0);
+            let direction = target - origin;
+            let surface = scene.first_hit(origin, direction).unwrap().depth_mm as f64;
+            for reach in [surface - 0.1, surface + 0.1] {
+                let by_query = scene.occluder(origin, direction, reach);
+                assert_eq!(by_query.is_some(), scene.occluded(origin, direction, reach));
+                if let Some(t) = by_query {
+                    let hit = scene.first_hit_within(origin, direction, reach).unwrap();
+                    assert!(hit.depth_mm as f64 <= reach, "({i}, {j}): {t} beyond {reach}");
+                    occluded += 1;
+                } else {
+                    clear += 1;
+                }
+                if let Some(t) = scene.walk_to_occluder(origin, direction, reach, start, 200) {
+                    assert!(by_query.is_some(), "({i}, {j}): the walk found {t} where the query finds none");
+                    proven += 1;
+                }
+            }
+        }
+        eprintln!("{occluded} segments occluded, {proven} proven by walks, {clear} clear");
+        assert!(proven * 10 > occluded * 9 && clear > 1000, "{proven} of {occluded}, {clear} clear");
+        assert_eq!(scene.walk_to_occluder(origin, DVec3::ZERO, 10.0, start, 200), None, "no direction");
+        assert_eq!(scene.occluder(origin, DVec3::NEG_Z, 0.0), None, "no reach");
     }
 
     #[test]
