@@ -107,8 +107,8 @@ fn proven_hidden(
     let (Some(known), Some(_)) = (seen.occluder(r), sight.on_plane) else {
         return false;
     };
-    let (x, y) = r.pixel;
-    let Some((found, depth)) = scene.walk_pixel(camera.rays(), x, y, known, WALK_STEPS) else {
+    // The pixel's ray, as `Sight` already has its direction: what `walk_pixel` would walk along.
+    let Some((found, depth)) = scene.walk_along(camera.rays().origin(), sight.ray, known, WALK_STEPS) else {
         return false;
     };
     let hidden = in_front_mm(camera, sight, depth, p, normal) > tolerance_mm + PROOF_MARGIN_MM;

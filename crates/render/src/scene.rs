@@ -222,7 +222,15 @@ impl<'m> Scene<'m> {
     /// a proof, at the cost of a few triangles, that nothing beyond it shows there. A ray that met a
     /// triangle in one view mostly meets it, or one a few steps away, in the next view from nearby.
     pub fn walk_pixel(&self, rays: &PixelRays, x: u32, y: u32, start: u32, steps: u32) -> Option<(u32, f32)> {
-        let (o, d) = ray_of(rays.origin(), rays.direction_of(x, y)?)?;
+        self.walk_along(rays.origin(), rays.direction_of(x, y)?, start, steps)
+    }
+
+    /// [`Scene::walk_pixel`] along the ray from `origin` along the unit `direction`, taken to `f32` as a
+    /// pixel's ray is (without normalising again): `walk_pixel(rays, x, y, ..)` is
+    /// `walk_along(rays.origin(), rays.direction(x, y), ..)`, for a caller that has the pixel's direction
+    /// at hand already.
+    pub fn walk_along(&self, origin: DVec3, direction: DVec3, start: u32, steps: u32) -> Option<(u32, f32)> {
+        let (o, d) = ray_of(origin, direction)?;
         self.walk(o, d, start, steps)
     }
 
@@ -530,6 +538,8 @@ mod tests {
                 assert_eq!(t, start);
                 by_one_step += 1;
             }
+            let along = scene.walk_along(rays.origin(), rays.direction(x, y), start, 200);
+            assert_eq!(along, scene.walk_pixel(&rays, x, y, start, 200), "pixel ({x}, {y})");
         }
         assert!(found > 48 * 48 * 9 / 10, "{found} of {} pixels", 48 * 48);
         eprintln!("{found} pixels found by long walks, {by_one_step} by one step");
