@@ -15,8 +15,9 @@ use crate::pass::{NOT_IN_PASS, PassIndex};
 /// sample (sample `s` in bit `s % 64` of word `s / 64`), one per cluster of the sample grid in which
 /// every sample of the pass is seen, and one per cell of the grid all of whose clusters are so. Seen
 /// samples stay seen, so a done cluster or cell stays done, and its scan can be skipped. Whatever order
-/// the threads set bits in, the bits in the end are the union of what each view sees, since a view's decision about a sample depends on no other sample: a bit set early only spares
-/// the views after it their work on that sample.
+/// the threads set bits in, the bits in the end are the union of what each view sees, since a view's
+/// decision about a sample depends on no other sample: a bit set early only spares the views after it
+/// their work on that sample.
 ///
 /// It also keeps, per sample (in the grid's order, as a scan meets them), a triangle last seen in front of
 /// it ([`Seen::occluder`]): a hint that decides nothing by itself either, since a method only uses it

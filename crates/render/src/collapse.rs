@@ -1,5 +1,6 @@
 //! `collapse`: a binary BVH (obvhs's `Bvh2`, one triangle a leaf) turned into the compressed 8-wide BVH
-//! the traversals walk — the same tree obvhs's `bvh2_to_cwbvh` makes, in two thirds of its time and an eighth of its memory.
+//! the traversals walk — the same tree obvhs's `bvh2_to_cwbvh` makes, in about 60 % of its time and an
+//! eighth of its memory.
 //!
 //! The wide tree comes from the cost model of Ylitie, Karras and Laine, "Efficient Incoherent Ray
 //! Traversal on GPUs Through Compressed Wide BVHs" (HPG 2017): per binary node and per slot budget
@@ -12,7 +13,9 @@
 //! phantom's 2.4 million nodes, allocated, cleared and read back at random. Here the costs live on a
 //! stack only while a node's parent needs them and each choice takes one byte: 17 MB, most of it never
 //! touched. The choices, their ties and their rounding are obvhs's, so the tree is too, bit for bit
-//! (`tests::the_tree_is_obvhs_s`).
+//! (`tests::the_tree_is_obvhs_s`, and a harness on the clinical surface). There it takes 0.12–0.15 s
+//! against obvhs's 0.21–0.23 s. Most of what is left waits on memory: a depth-first walk reads PLOC's
+//! nodes in an order their layout does not follow.
 
 use obvhs::bvh2::{Bvh2, node::Bvh2Node};
 use obvhs::cwbvh::CwBvh;
