@@ -56,6 +56,8 @@ pub(crate) fn seen_by_view(
     cast_wanted(scene, view, limits, ids);
     for (r, sight) in candidates.iter() {
         let (px, i) = (r.pixel, pixel_index(view, r.pixel));
+        // Back to all zeros for the next view, at the few pixels that were asked: the cast is done.
+        limits[i] = 0.0;
         let shown = match ids.triangles()[i] {
             NO_HIT => cast_pixel(scene, view, px.0, px.1).map(|h| (h.triangle, h.depth_mm)),
             hit => Some((hit, ids.depth_mm()[i])),
@@ -68,10 +70,6 @@ pub(crate) fn seen_by_view(
         {
             seen.set_occluder(r, triangle);
         }
-    }
-    // Back to all zeros for the next view, at the few pixels that were asked.
-    for (r, _) in candidates.iter() {
-        limits[pixel_index(view, r.pixel)] = 0.0;
     }
     proven_hidden
 }

@@ -46,12 +46,12 @@ impl Seen {
     pub(crate) fn after(surface: &Surface<'_>, before: &[u64]) -> Self {
         let grid = surface.grid();
         let occluders = (0..surface.sample_count()).map(|_| AtomicU32::new(NO_OCCLUDER)).collect();
-        let anything_seen = before.iter().any(|&w| w != 0);
+        // A fresh pass (nothing seen before) stops at each cluster's first sample.
         let all_seen = |k: usize| grid.cluster_points(k).all(|g| bit(before, grid.ids()[g]));
-        let done_clusters = bits_where(grid.cluster_count(), |k| anything_seen && all_seen(k));
+        let done_clusters = bits_where(grid.cluster_count(), all_seen);
         let done_cells = bits_where(grid.cell_count(), |c| {
             let mut clusters = grid.cluster_range(c);
-            anything_seen && !clusters.is_empty() && clusters.all(|k| bit(&done_clusters, k as u32))
+            !clusters.is_empty() && clusters.all(|k| bit(&done_clusters, k as u32))
         });
         let atomic = |bits: Vec<u64>| bits.into_iter().map(AtomicU64::new).collect();
         Self {

@@ -552,9 +552,9 @@ mod tests {
         );
     }
 
-    /// A walk to an occluder answers the occlusion query when it finds one, and the query's own
-    /// triangle lies on its segment: segments from a point above a height field down to points on it,
-    /// each ending short of its surface by a tenth of a millimetre or reaching past it.
+    /// A walk to an occluder answers the occlusion query when it finds one, and the triangle the query
+    /// names lies on its segment: segments from a point above a height field down to points on it, each
+    /// ending short of its surface by a tenth of a millimetre or reaching past it.
     #[test]
     fn a_walk_to_an_occluder_proves_what_the_occlusion_query_finds() {
         let mesh = height_field(40);
@@ -570,8 +570,17 @@ mod tests {
                 let by_query = scene.occluder(origin, direction, reach);
                 assert_eq!(by_query.is_some(), scene.occluded(origin, direction, reach));
                 if let Some(t) = by_query {
-                    let hit = scene.first_hit_within(origin, direction, reach).unwrap();
-                    assert!(hit.depth_mm as f64 <= reach, "({i}, {j}): {t} beyond {reach}");
+                    let unit = direction.normalize();
+                    let along = plane_distance(&mesh, t as usize, origin, unit);
+                    assert!(along <= reach + 1e-3, "({i}, {j}): triangle {t} at {along} mm, beyond {reach}");
+                    let (at, corners) = (origin + unit * along, mesh.corners(t as usize));
+                    let (lo, hi) =
+                        corners.iter().fold((corners[0], corners[0]), |(lo, hi), &c| (lo.min(c), hi.max(c)));
+                    let margin = DVec3::splat(0.01);
+                    assert!(
+                        at.cmpge(lo - margin).all() && at.cmple(hi + margin).all(),
+                        "({i}, {j}): {t} off the ray"
+                    );
                     occluded += 1;
                 } else {
                     clear += 1;
@@ -586,6 +595,12 @@ mod tests {
         assert!(proven * 10 > occluded * 9 && clear > 1000, "{proven} of {occluded}, {clear} clear");
         assert_eq!(scene.walk_to_occluder(origin, DVec3::ZERO, 10.0, start, 200), None, "no direction");
         assert_eq!(scene.occluder(origin, DVec3::NEG_Z, 0.0), None, "no reach");
+    }
+
+    /// Distance from `origin` along the unit `direction` to the plane of `mesh`'s triangle `t`.
+    fn plane_distance(mesh: &SurfaceMesh, t: usize, origin: DVec3, direction: DVec3) -> f64 {
+        let normal = mesh.face_area_vector(t);
+        normal.dot(mesh.corners(t)[0] - origin) / normal.dot(direction)
     }
 
     #[test]
