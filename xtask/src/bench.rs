@@ -430,8 +430,21 @@ fn table(rows: &[Row], pipeline_peak_mib: Option<f64>, process_peak_mib: Option<
         ),
         _ => "\npeak memory: not available on this platform\n".to_owned(),
     };
-    md += &format!("\nmachine: {}\n", machine());
+    md += &format!("\nmachine: {}\nbuild: {}\n", machine(), build());
     md
+}
+
+/// The instruction set this bench (and the stages it links) was compiled for: the portable default, or
+/// a build for a newer CPU (`RUSTFLAGS="-C target-cpu=native"`, see the README), which runs the same
+/// arithmetic in wider vector registers and gives the same figures.
+fn build() -> &'static str {
+    if cfg!(target_feature = "avx512f") {
+        "compiled for AVX-512 (-C target-cpu)"
+    } else if cfg!(target_feature = "avx2") {
+        "compiled for AVX2 (-C target-cpu)"
+    } else {
+        "portable (the default target CPU)"
+    }
 }
 
 /// Cores, CPU model and generation, from the OS, and the day of the run: virtual machines of one name
