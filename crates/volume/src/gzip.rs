@@ -32,12 +32,12 @@ const HEADER_START: [u8; 10] = [0x1f, 0x8b, 8, 4, 0, 0, 0, 0, 0, 255];
 /// XLEN (8), then the subfield: SI1 `F`, SI2 `Y`, LEN (4).
 const EXTRA_START: [u8; 6] = [8, 0, b'F', b'Y', 4, 0];
 /// Header bytes of a member: the fixed part, the extra field and the member length it holds.
-const HEADER_BYTES: usize = HEADER_START.len() + EXTRA_START.len() + 4;
+pub(crate) const HEADER_BYTES: usize = HEADER_START.len() + EXTRA_START.len() + 4;
 /// Trailer bytes of a member: CRC-32 and ISIZE.
 const TRAILER_BYTES: usize = 8;
 /// The most deflate can expand data by: a 258-byte match coded in 2 bits. A member whose trailer states
 /// more is lying, and is refused before anything is allocated for it.
-const MAX_DEFLATE_RATIO: usize = 1032;
+pub(crate) const MAX_DEFLATE_RATIO: usize = 1032;
 
 /// A [`Write`] that gzips what it is given as blocked gzip members (see the module documentation):
 /// the first `first_block` bytes in one member, then [`BLOCK_BYTES`] per member. Call
@@ -139,6 +139,17 @@ pub(crate) fn starts_blocked(head: &[u8]) -> bool {
     head.starts_with(&HEADER_START) && head[HEADER_START.len()..].starts_with(&EXTRA_START)
 }
 
+/// The whole length of the blocked gzip member `bytes` start with, as its header states it, header and
+/// trailer included; `None` when they do not start with a whole member header, or it states a length
+/// too short to hold one.
+pub(crate) fn stated_length(bytes: &[u8]) -> Option<usize> {
+    if !starts_blocked(bytes) {
+        return None;
+    }
+    let length = u32::from_le_bytes(bytes.get(HEADER_BYTES - 4..HEADER_BYTES)?.try_into().ok()?);
+    usize::try_from(length).ok().filter(|&l| l >= HEADER_BYTES + TRAILER_BYTES)
+}
+
 /// The members of `bytes` when they are blocked gzip members from the first byte to the last, none
 /// stating it inflates to more than [`BLOCK_BYTES`], or to more than deflate can expand its data to;
 /// `None` for any other file, gzip or not. So what the members state adds up to at most about a
@@ -147,14 +158,7 @@ pub(crate) fn members(bytes: &[u8]) -> Option<Vec<Member<'_>>> {
     let mut members = Vec::new();
     let mut rest = bytes;
     while !rest.is_empty() {
-        if !starts_blocked(rest) {
-            return None;
-        }
-        let length = u32::from_le_bytes(rest.get(HEADER_BYTES - 4..HEADER_BYTES)?.try_into().ok()?);
-        let length = usize::try_from(length).ok()?;
-        if length < HEADER_BYTES + TRAILER_BYTES || length > rest.len() {
-            return None;
-        }
+        let length = stated_length(rest).filter(|&l| l <= rest.len())?;
         let (member, after) = rest.split_at(length);
         let (body, trailer) = member[HEADER_BYTES..].split_at(length - HEADER_BYTES - TRAILER_BYTES);
         let word =

@@ -47,6 +47,8 @@
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, Read, Write};
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use flate2::Compression;
 use flate2::bufread::MultiGzDecoder;
@@ -354,7 +356,7 @@ pub fn write_nifti_to<T: Voxel>(vol: &Volume<T>, mut out: impl Write) -> Result<
 /// starts as blocked gzip (as we write it, see [`crate::gzip`]) is read whole first, to be inflated in
 /// parallel.
 fn read_source<T: Voxel>(
-    mut reader: impl BufRead,
+    mut reader: impl BufRead + Send,
     plain_length: u64,
     name: &str,
     limits: &ReadLimits,
@@ -362,12 +364,10 @@ fn read_source<T: Voxel>(
     let io_error = |source| NiftiError::Io { name: name.to_owned(), source };
     let head = reader.fill_buf().map_err(io_error)?;
     if gzip::starts_blocked(head) {
-        let mut bytes = Vec::new();
-        // The file's own length, not a header's word: as much as reading it costs anyway.
-        bytes
-            .try_reserve_exact(usize::try_from(plain_length).unwrap_or(0))
-            .map_err(|e| io_error(e.into()))?;
-        reader.read_to_end(&mut bytes).map_err(io_error)?;
+        let bytes = match read_overlapped(&mut reader, plain_length, name, limits).map_err(io_error)? {
+            Ok(volume) => return Ok(volume),
+            Err(bytes) => bytes,
+        };
         return read_blocked(&bytes, name, limits).unwrap_or_else(|| {
             read_stream(
                 Input { reader: MultiGzDecoder::new(&bytes[..]), name, compressed: true },
@@ -395,15 +395,11 @@ fn read_blocked<T: Voxel>(
 ) -> Option<Result<Volume<T>, NiftiError>> {
     let members = gzip::members(bytes)?;
     let (first, data) = members.split_first()?;
-    let mut scratch = Vec::new();
-    let head = first.inflate(&mut scratch)?;
-    let raw: &[u8; HEADER_BYTES] = head.get(..HEADER_BYTES)?.try_into().ok()?;
-    let header = Header::parse(raw, name, limits).ok()?;
-    let geometry = header.geometry(name).ok()?;
+    let (header, geometry) = blocked_header(first, name, limits)?;
     let size = header.datatype.bytes();
     let whole_voxels = data.iter().all(|m| m.len() % size == 0);
     let total: u64 = data.iter().map(|m| m.len() as u64).sum();
-    if head.len() as u64 != header.vox_offset || !whole_voxels || total != header.data_bytes() {
+    if !whole_voxels || total != header.data_bytes() {
         return None;
     }
     let mut voxels = vec![T::from_f64(0.0); header.voxel_count];
@@ -421,6 +417,152 @@ fn read_blocked<T: Voxel>(
     });
     decoded?;
     Some(Ok(Volume::from_vec(header.dims, voxels, geometry).expect("the members hold exactly dims voxels")))
+}
+
+/// The header and geometry a blocked file's first member holds, when it inflates to exactly the header
+/// up to `vox_offset` (as we write it: the voxels then start with the next member) and both are sound.
+fn blocked_header(first: &gzip::Member<'_>, name: &str, limits: &ReadLimits) -> Option<(Header, Geometry)> {
+    let mut scratch = Vec::new();
+    let head = first.inflate(&mut scratch)?;
+    let raw: &[u8; HEADER_BYTES] = head.get(..HEADER_BYTES)?.try_into().ok()?;
+    let header = Header::parse(raw, name, limits).ok()?;
+    let geometry = header.geometry(name).ok()?;
+    (head.len() as u64 == header.vox_offset).then_some((header, geometry))
+}
+
+/// Reads a blocked gzip file (`length` bytes, as its source states) member by member, each data member
+/// inflated and converted on another core as soon as it has arrived, while the reading goes on: the
+/// volume [`read_blocked`] gives for the file's bytes, without the wait for the last byte before the
+/// first member is inflated (reading 160 MB takes about 0.08 s). A file [`read_blocked`] would not take,
+/// as it finds out along the way, gives back its bytes instead, every one of them in order, for the
+/// caller to read as any file.
+fn read_overlapped<T: Voxel>(
+    reader: &mut (impl Read + Send),
+    length: u64,
+    name: &str,
+    limits: &ReadLimits,
+) -> io::Result<Result<Volume<T>, Vec<u8>>> {
+    let mut arrivals = Arrivals { reader, left: length, pieces: Vec::new() };
+    let Arrival::Member(first) = arrivals.next()? else { return arrivals.rest().map(Err) };
+    let Some((header, geometry)) = gzip::members(&first).and_then(|m| blocked_header(&m[0], name, limits))
+    else {
+        return arrivals.rest().map(Err);
+    };
+    // The bound `read_blocked` allocates within: members can state at most this much, so a header that
+    // claims more than the bytes still to come can hold costs no allocation.
+    let can_hold = arrivals.left.saturating_mul(gzip::MAX_DEFLATE_RATIO as u64);
+    if header.data_bytes() > can_hold {
+        return arrivals.rest().map(Err);
+    }
+    let size = header.datatype.bytes();
+    let mut voxels = vec![T::from_f64(0.0); header.voxel_count];
+    let faulty = AtomicBool::new(false);
+    let read_whole = rayon::scope(|scope| -> io::Result<bool> {
+        let mut unfilled = &mut voxels[..];
+        loop {
+            let bytes = match arrivals.next()? {
+                Arrival::Member(bytes) => bytes,
+                Arrival::End => return Ok(unfilled.is_empty()),
+                Arrival::Other => return Ok(false),
+            };
+            let Some(n) = gzip::members(&bytes).map(|m| m[0].len()).filter(|n| n % size == 0) else {
+                return Ok(false);
+            };
+            if n / size > unfilled.len() {
+                return Ok(false);
+            }
+            let (part, after) = std::mem::take(&mut unfilled).split_at_mut(n / size);
+            unfilled = after;
+            let (header, faulty) = (&header, &faulty);
+            scope.spawn(move |_| {
+                if inflate_into(&bytes, header, part).is_none() {
+                    faulty.store(true, Ordering::Relaxed);
+                }
+            });
+        }
+    })?;
+    if !read_whole || faulty.into_inner() {
+        return arrivals.rest().map(Err);
+    }
+    Ok(Ok(Volume::from_vec(header.dims, voxels, geometry).expect("the members hold exactly dims voxels")))
+}
+
+/// Inflates the one blocked member `bytes` holds and converts its voxels into `part`, in this thread's
+/// scratch buffer (a member's 4 MiB, reused by the next member the thread inflates); `None` for a member
+/// that does not inflate ([`gzip::Member::inflate`]).
+fn inflate_into<T: Voxel>(bytes: &[u8], header: &Header, part: &mut [T]) -> Option<()> {
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    let members = gzip::members(bytes)?;
+    SCRATCH.with_borrow_mut(|scratch| {
+        let inflated = members[0].inflate(scratch)?;
+        header.decode_to(inflated, part);
+        Some(())
+    })
+}
+
+/// A blocked gzip file as it arrives from its reader: what has been read, member by member.
+struct Arrivals<'r, R> {
+    reader: &'r mut R,
+    /// Bytes its source says are still to come: no member may state it is longer.
+    left: u64,
+    pieces: Vec<Arc<Vec<u8>>>,
+}
+
+/// What comes next in a file read by [`Arrivals`].
+enum Arrival {
+    /// A whole member, as far as its header's length says (its contents unchecked).
+    Member(Arc<Vec<u8>>),
+    /// The end of the file, right after the last member.
+    End,
+    /// Bytes that are not the start of a blocked member, or a member cut short.
+    Other,
+}
+
+impl<R: Read> Arrivals<'_, R> {
+    fn next(&mut self) -> io::Result<Arrival> {
+        let mut head = [0u8; gzip::HEADER_BYTES];
+        let found = read_up_to(self.reader, &mut head)?;
+        if found == 0 {
+            return Ok(Arrival::End);
+        }
+        let length = gzip::stated_length(&head[..found]).filter(|&l| l as u64 <= self.left);
+        let mut bytes = head[..found].to_vec();
+        let Some(length) = length else {
+            self.pieces.push(Arc::new(bytes));
+            return Ok(Arrival::Other);
+        };
+        bytes.reserve_exact(length - found);
+        self.reader.take((length - found) as u64).read_to_end(&mut bytes)?;
+        self.left -= bytes.len() as u64;
+        let whole = bytes.len() == length;
+        let bytes = Arc::new(bytes);
+        self.pieces.push(Arc::clone(&bytes));
+        Ok(if whole { Arrival::Member(bytes) } else { Arrival::Other })
+    }
+
+    /// Every byte of the file: what has arrived, then the rest of it.
+    fn rest(self) -> io::Result<Vec<u8>> {
+        let mut bytes = Vec::with_capacity(usize::try_from(self.left).unwrap_or(0));
+        self.pieces.iter().for_each(|p| bytes.extend_from_slice(p));
+        self.reader.read_to_end(&mut bytes)?;
+        Ok(bytes)
+    }
+}
+
+/// Reads into `buf` until it is full or the reader ends; the bytes read.
+fn read_up_to(reader: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
+    let mut found = 0;
+    while found < buf.len() {
+        match reader.read(&mut buf[found..]) {
+            Ok(0) => break,
+            Ok(n) => found += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(found)
 }
 
 /// Header, geometry, then voxels; `plain_length` is the stream's length when it is known up front.
@@ -524,16 +666,8 @@ impl<R: Read> Input<'_, R> {
 
     /// Fills `buf` as far as the stream goes; the count is short only at the end of the stream.
     fn read_up_to(&mut self, buf: &mut [u8]) -> Result<usize, NiftiError> {
-        let mut filled = 0;
-        while filled < buf.len() {
-            match self.reader.read(&mut buf[filled..]) {
-                Ok(0) => break,
-                Ok(n) => filled += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(self.error(e)),
-            }
-        }
-        Ok(filled)
+        let found = read_up_to(&mut self.reader, buf);
+        found.map_err(|e| self.error(e))
     }
 
     /// Discards up to `n` bytes without buffering them; returns how many there were.
@@ -908,6 +1042,52 @@ mod tests {
         assert_eq!(parallel, streamed::<i16>(&bytes).unwrap());
         let as_f32 = read_blocked::<f32>(&bytes, "t", &limits).expect("taken").unwrap();
         assert_eq!(as_f32, streamed::<f32>(&bytes).unwrap());
+        // Read as it arrives, from a reader that hands out a few bytes at a time.
+        let arriving = overlapped::<i16>(Dribble(&bytes), bytes.len()).expect("taken");
+        assert_eq!(arriving, parallel);
+        assert_eq!(overlapped::<f32>(&bytes[..], bytes.len()).expect("taken"), as_f32);
+    }
+
+    /// [`read_overlapped`] on `bytes` from `reader`, `length` the length its source states: the volume,
+    /// or the bytes it gave back, checked to be all of the file's.
+    fn overlapped<T: Voxel>(mut reader: impl Read + Send, length: usize) -> Option<Volume<T>> {
+        let mut copy = Vec::new();
+        let read =
+            read_overlapped::<T>(&mut TeeReader(&mut reader, &mut copy), length as u64, "t", &limits());
+        match read.unwrap() {
+            Ok(volume) => Some(volume),
+            Err(given_back) => {
+                assert_eq!(given_back, copy, "every byte given back, in order");
+                None
+            }
+        }
+    }
+
+    fn limits() -> ReadLimits {
+        ReadLimits::default()
+    }
+
+    /// Copies what it reads into a buffer: the file as a reader saw it.
+    struct TeeReader<'a, R>(&'a mut R, &'a mut Vec<u8>);
+
+    impl<R: Read> Read for TeeReader<'_, R> {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            let n = self.0.read(buf)?;
+            self.1.extend_from_slice(&buf[..n]);
+            Ok(n)
+        }
+    }
+
+    /// Hands out at most 7 bytes a read, as a slow pipe might.
+    struct Dribble<'a>(&'a [u8]);
+
+    impl Read for Dribble<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            let n = buf.len().min(7).min(self.0.len());
+            buf[..n].copy_from_slice(&self.0[..n]);
+            self.0 = &self.0[n..];
+            Ok(n)
+        }
     }
 
     /// A blocked file laid out otherwise, or whose header does not match its members, or with a corrupt
@@ -929,6 +1109,23 @@ mod tests {
         let claims_more = writer.finish().unwrap();
         assert!(read_blocked::<i16>(&claims_more, "t", &limits).is_none());
         let read = read_nifti_from::<i16>(&claims_more, "t", &limits);
+        assert!(matches!(read, Err(NiftiError::TruncatedData { .. })), "{read:?}");
+
+        // A header claiming 32767³ voxels (64 TiB), over a few kilobytes: refused before any voxel
+        // buffer is allocated (which would abort the process), under limits that let it through.
+        let mut huge = plain[..WRITTEN_VOX_OFFSET].to_vec();
+        for axis in 1..=3 {
+            huge[40 + 2 * axis..42 + 2 * axis].copy_from_slice(&i16::MAX.to_le_bytes());
+        }
+        let mut writer = BlockedGzWriter::new(Vec::new(), Compression::fast(), WRITTEN_VOX_OFFSET);
+        writer
+            .write_all(&[&huge[..], &plain[WRITTEN_VOX_OFFSET..WRITTEN_VOX_OFFSET + 4096]].concat())
+            .unwrap();
+        let huge = writer.finish().unwrap();
+        let no_limit = ReadLimits { max_voxels: u64::MAX };
+        let read = read_overlapped::<i16>(&mut &huge[..], huge.len() as u64, "t", &no_limit).unwrap();
+        assert_eq!(read.unwrap_err(), huge);
+        let read = read_nifti_from::<i16>(&huge, "t", &no_limit);
         assert!(matches!(read, Err(NiftiError::TruncatedData { .. })), "{read:?}");
 
         let mut corrupt = blocked(&vol, WRITTEN_VOX_OFFSET);
@@ -954,11 +1151,21 @@ mod tests {
             bad[at] ^= 0xa5;
             bad
         });
+        let file_taken = overlapped::<i16>(&file[..], file.len()).is_some();
+        assert!(file_taken, "the file itself is taken as it arrives");
+        // A source that says it holds fewer bytes than it does: a member longer than what is said to be
+        // left is refused, whatever it holds.
+        assert!(overlapped::<i16>(&file[..], file.len() / 2).is_none());
         for bad in altered.chain((0..file.len()).map(|cut| file[..cut].to_vec())) {
             let parallel = read_blocked::<i16>(&bad, "t", &limits);
             let read = read_nifti_from::<i16>(&bad, "t", &limits);
+            // Read as it arrives, the file is taken exactly when it is taken whole, as that volume.
+            let arrived = overlapped::<i16>(&bad[..], bad.len());
+            assert_eq!(arrived.is_some(), parallel.is_some());
             if let Some(parallel) = parallel {
-                assert_eq!(parallel.unwrap().as_slice(), read.unwrap().as_slice());
+                let parallel = parallel.unwrap();
+                assert_eq!(parallel.as_slice(), read.unwrap().as_slice());
+                assert_eq!(arrived.unwrap(), parallel);
             }
         }
     }
