@@ -109,8 +109,12 @@ fn measure(
     Ok(seen)
 }
 
-/// Of a pass's views, every this many go in its first round ([`rounds`]).
-const FIRST_ROUND_STRIDE: usize = 8;
+/// Of a pass's views, every this many go in its first round ([`rounds`]). On the clinical phantom (views
+/// about 1 mm apart), CPU seconds against every 8th: the fly-over 0.52–0.56 instead of 0.61–0.62, each
+/// fly-through direction 0.80–0.86 instead of 0.85–0.87, the cross-check 0.55–0.58 instead of
+/// 0.60–0.61. Every 12th to 24th does about as well, every 4th or 64th worse than every 8th, and three
+/// rounds (every 32nd, every 8th, the rest) no better.
+const FIRST_ROUND_STRIDE: usize = 16;
 
 /// A pass's views in the two rounds they are measured in, each round taken last first: every
 /// [`FIRST_ROUND_STRIDE`]-th view, then the others. Both orders serve one end, that a sample be met first

@@ -66,7 +66,7 @@
 //!   ([`flyover_render::Scene::walk_pixel`]) finds the occluding fold on the new pixel's ray; in the
 //!   clinical phantom's fly-through, where four in five of a view's candidates are hidden, that spares
 //!   about 93 % of those a ray (a test checks every decision against the full buffer). The order the
-//!   views are measured in decides how many candidates there are, not what is seen: every 8th view
+//!   views are measured in decides how many candidates there are, not what is seen: every 16th view
 //!   first, then the others, each round last first, so that a sample is met first by a view likely to
 //!   see it — from overhead in a fly-over, from near in a fly-through — and the views after it skip it.
 //! - [`Method::Rays`] (b) scans the samples in the region the view can resolve (its pyramid, cut at the
