@@ -1,6 +1,8 @@
 //! `Coverage`: what one navigation saw of a [`Surface`] — per sample and per triangle — measured by either
 //! method ([`measure_coverage`]), combined by [`Coverage::union`], and broken down along the centerline.
 
+use std::sync::OnceLock;
+
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -46,7 +48,10 @@ pub struct Coverage<'s> {
     /// Seen samples per triangle.
     seen_per_triangle: Vec<u32>,
     seen_area_mm2: f64,
-    patches: Vec<Patch>,
+    /// Found the first time they are asked for: most coverages a pipeline run measures (its
+    /// cross-check's, each fly-through direction's) never are, and finding them takes a serial 20 ms on
+    /// the clinical phantom's fly-through.
+    patches: OnceLock<Vec<Patch>>,
 }
 
 /// Measures what the views of `passes` (one navigation: a fly-through's single pass, or a fly-over's two
@@ -142,8 +147,7 @@ impl<'s> Coverage<'s> {
         // Summed in triangle order: the same bits give the same total on any thread count.
         let seen_area_mm2 =
             (0..seen_per_triangle.len()).map(|t| surface.triangle_area_mm2(t) * fraction(t)).sum();
-        let patches = find_patches(surface, fraction);
-        Self { surface, method, views, seen, seen_per_triangle, seen_area_mm2, patches }
+        Self { surface, method, views, seen, seen_per_triangle, seen_area_mm2, patches: OnceLock::new() }
     }
 
     /// The surface this is the coverage of.
@@ -200,12 +204,12 @@ impl<'s> Coverage<'s> {
 
     /// The unseen surface in connected patches, largest first.
     pub fn patches(&self) -> &[Patch] {
-        &self.patches
+        self.patches.get_or_init(|| find_patches(self.surface, |t| self.triangle_seen_fraction(t)))
     }
 
     /// The patches flagged for review (area ≥ [`crate::CoverageParams::flag_area_mm2`]), largest first.
     pub fn flagged_patches(&self) -> impl Iterator<Item = &Patch> {
-        self.patches.iter().filter(|p| p.flagged())
+        self.patches().iter().filter(|p| p.flagged())
     }
 
     /// What either navigation saw: a sample is seen when either saw it (e.g. antegrade ∪ retrograde, or a
