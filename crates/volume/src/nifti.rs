@@ -31,9 +31,10 @@
 //! voxel buffer is allocated; gzip data are decompressed in chunks into a buffer that grows with what
 //! actually arrives, so a lying header costs at most twice the real data, and a stream that is longer
 //! than the header says is rejected rather than decompressed to the end. A blocked gzip file (as we
-//! write them, below) is read whole, and its voxels are allocated only when the lengths its members
-//! state, each within what deflate can expand its data to, add up to what the header describes; any
-//! fault there leaves the file to the streaming decoder, which names it.
+//! write them, below) is read member by member, no member longer than the bytes the file still holds,
+//! and its voxels are allocated only when what its header describes is within what deflate can expand
+//! the rest of the file to; any fault there leaves the whole file to the streaming decoder, which names
+//! it.
 //!
 //! # Writing
 //! Little endian, `vox_offset` 352, sform and qform both set (codes 1, scanner anatomical) from the same
@@ -53,7 +54,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use flate2::Compression;
 use flate2::bufread::MultiGzDecoder;
 use glam::{DMat3, DQuat, DVec3};
-use rayon::prelude::*;
 
 use crate::atomic::write_atomically;
 use crate::element::{CHUNK_BYTES, ElementType, Scaling, reserve_doubling, write_voxels};
@@ -328,7 +328,7 @@ pub fn write_nifti<T: Voxel>(vol: &Volume<T>, path: &Path) -> Result<(), NiftiEr
     write_atomically(path, |out| {
         if gzip {
             // The header alone in the first member: the members after it then hold whole voxels, which
-            // is what lets a reader convert each member as it inflates (see `read_blocked`).
+            // is what lets a reader convert each member as it inflates (see `read_overlapped`).
             let mut encoder = BlockedGzWriter::new(out, Compression::new(GZIP_LEVEL), WRITTEN_VOX_OFFSET);
             write_body(&mut encoder, &header, vol.as_slice())?;
             encoder.finish()?;
@@ -353,8 +353,8 @@ pub fn write_nifti_to<T: Voxel>(vol: &Volume<T>, mut out: impl Write) -> Result<
 // Reading
 
 /// Sniffs gzip by its magic bytes, then reads either the decompressed or the plain stream. A file that
-/// starts as blocked gzip (as we write it, see [`crate::gzip`]) is read whole first, to be inflated in
-/// parallel.
+/// starts as blocked gzip (as we write it, see [`crate::gzip`]) is read member by member, each inflated
+/// in parallel as it arrives ([`read_overlapped`]).
 fn read_source<T: Voxel>(
     mut reader: impl BufRead + Send,
     plain_length: u64,
@@ -368,55 +368,18 @@ fn read_source<T: Voxel>(
             Ok(volume) => return Ok(volume),
             Err(bytes) => bytes,
         };
-        return read_blocked(&bytes, name, limits).unwrap_or_else(|| {
-            read_stream(
-                Input { reader: MultiGzDecoder::new(&bytes[..]), name, compressed: true },
-                None,
-                limits,
-            )
-        });
+        // Not as we write it, or faulty: read as any gzip file, which names the fault.
+        return read_stream(
+            Input { reader: MultiGzDecoder::new(&bytes[..]), name, compressed: true },
+            None,
+            limits,
+        );
     }
     if head.starts_with(&GZIP_MAGIC) {
         read_stream(Input { reader: MultiGzDecoder::new(reader), name, compressed: true }, None, limits)
     } else {
         read_stream(Input { reader, name, compressed: false }, Some(plain_length), limits)
     }
-}
-
-/// Reads blocked gzip `bytes` (see [`crate::gzip`]) with its members inflated and converted in
-/// parallel, when they are as we write them: the first holding the header up to `vox_offset`, each
-/// after it whole voxels, and together exactly the voxels the header describes. `None` for anything
-/// else, and for any fault: the streaming reader then reads the file as any gzip file, and names the
-/// fault, so both ways give the same volume or the same error.
-fn read_blocked<T: Voxel>(
-    bytes: &[u8],
-    name: &str,
-    limits: &ReadLimits,
-) -> Option<Result<Volume<T>, NiftiError>> {
-    let members = gzip::members(bytes)?;
-    let (first, data) = members.split_first()?;
-    let (header, geometry) = blocked_header(first, name, limits)?;
-    let size = header.datatype.bytes();
-    let whole_voxels = data.iter().all(|m| m.len() % size == 0);
-    let total: u64 = data.iter().map(|m| m.len() as u64).sum();
-    if !whole_voxels || total != header.data_bytes() {
-        return None;
-    }
-    let mut voxels = vec![T::from_f64(0.0); header.voxel_count];
-    let mut parts = Vec::with_capacity(data.len());
-    let mut rest = &mut voxels[..];
-    for member in data {
-        let (part, after) = rest.split_at_mut(member.len() / size);
-        parts.push((member, part));
-        rest = after;
-    }
-    let decoded = parts.into_par_iter().try_for_each_init(Vec::new, |scratch, (member, part)| {
-        let bytes = member.inflate(scratch)?;
-        header.decode_to(bytes, part);
-        Some(())
-    });
-    decoded?;
-    Some(Ok(Volume::from_vec(header.dims, voxels, geometry).expect("the members hold exactly dims voxels")))
 }
 
 /// The header and geometry a blocked file's first member holds, when it inflates to exactly the header
@@ -431,11 +394,12 @@ fn blocked_header(first: &gzip::Member<'_>, name: &str, limits: &ReadLimits) -> 
 }
 
 /// Reads a blocked gzip file (`length` bytes, as its source states) member by member, each data member
-/// inflated and converted on another core as soon as it has arrived, while the reading goes on: the
-/// volume [`read_blocked`] gives for the file's bytes, without the wait for the last byte before the
-/// first member is inflated (reading 160 MB takes about 0.08 s). A file [`read_blocked`] would not take,
-/// as it finds out along the way, gives back its bytes instead, every one of them in order, for the
-/// caller to read as any file.
+/// inflated and converted on another core as soon as it has arrived, while the reading goes on, so
+/// that no core waits for the last byte (reading 160 MB takes about 0.08 s). It takes a file laid out
+/// as we write it: the first member holding the header up to `vox_offset`, each after it whole voxels,
+/// together exactly the voxels the header describes, every member inflating to its stated length and
+/// CRC. Any other file, as it finds out along the way, gives back its bytes instead, every one of them
+/// in order, for the caller to read as any gzip file: the streaming reader reads it or names the fault.
 fn read_overlapped<T: Voxel>(
     reader: &mut (impl Read + Send),
     length: u64,
@@ -448,8 +412,8 @@ fn read_overlapped<T: Voxel>(
     else {
         return arrivals.rest().map(Err);
     };
-    // The bound `read_blocked` allocates within: members can state at most this much, so a header that
-    // claims more than the bytes still to come can hold costs no allocation.
+    // Members can state at most this much (see `gzip::members`), so a header that claims more than the
+    // bytes still to come can hold costs no allocation.
     let can_hold = arrivals.left.saturating_mul(gzip::MAX_DEFLATE_RATIO as u64);
     if header.data_bytes() > can_hold {
         return arrivals.rest().map(Err);
@@ -1036,24 +1000,21 @@ mod tests {
         let bytes = std::fs::read(&path).unwrap();
         std::fs::remove_file(&path).unwrap();
         assert_eq!(gzip::members(&bytes).unwrap().len(), 3, "the header and two data members");
-        let limits = ReadLimits::default();
-        let parallel = read_blocked::<i16>(&bytes, "t", &limits).expect("taken").unwrap();
+        let parallel = overlapped::<i16>(&bytes[..], bytes.len()).expect("taken");
         assert_eq!(parallel.as_slice(), vol.as_slice());
         assert_eq!(parallel, streamed::<i16>(&bytes).unwrap());
-        let as_f32 = read_blocked::<f32>(&bytes, "t", &limits).expect("taken").unwrap();
+        let as_f32 = overlapped::<f32>(&bytes[..], bytes.len()).expect("taken");
         assert_eq!(as_f32, streamed::<f32>(&bytes).unwrap());
-        // Read as it arrives, from a reader that hands out a few bytes at a time.
-        let arriving = overlapped::<i16>(Dribble(&bytes), bytes.len()).expect("taken");
-        assert_eq!(arriving, parallel);
-        assert_eq!(overlapped::<f32>(&bytes[..], bytes.len()).expect("taken"), as_f32);
+        // From a reader that hands out a few bytes at a time.
+        assert_eq!(overlapped::<i16>(Dribble(&bytes), bytes.len()).expect("taken"), parallel);
     }
 
     /// [`read_overlapped`] on `bytes` from `reader`, `length` the length its source states: the volume,
     /// or the bytes it gave back, checked to be all of the file's.
     fn overlapped<T: Voxel>(mut reader: impl Read + Send, length: usize) -> Option<Volume<T>> {
         let mut copy = Vec::new();
-        let read =
-            read_overlapped::<T>(&mut TeeReader(&mut reader, &mut copy), length as u64, "t", &limits());
+        let limits = ReadLimits::default();
+        let read = read_overlapped::<T>(&mut TeeReader(&mut reader, &mut copy), length as u64, "t", &limits);
         match read.unwrap() {
             Ok(volume) => Some(volume),
             Err(given_back) => {
@@ -1061,10 +1022,6 @@ mod tests {
                 None
             }
         }
-    }
-
-    fn limits() -> ReadLimits {
-        ReadLimits::default()
     }
 
     /// Copies what it reads into a buffer: the file as a reader saw it.
@@ -1096,7 +1053,7 @@ mod tests {
     fn other_blocked_files_are_left_to_the_stream() {
         let (vol, limits) = (volume(), ReadLimits::default());
         let misaligned = blocked(&vol, 1001);
-        assert!(read_blocked::<i16>(&misaligned, "t", &limits).is_none());
+        assert!(overlapped::<i16>(&misaligned[..], misaligned.len()).is_none());
         assert_eq!(read_nifti_from::<i16>(&misaligned, "t", &limits).unwrap().as_slice(), vol.as_slice());
 
         // The header of a volume one slice taller, over this one's voxels.
@@ -1107,7 +1064,7 @@ mod tests {
         let mut writer = BlockedGzWriter::new(Vec::new(), Compression::fast(), WRITTEN_VOX_OFFSET);
         writer.write_all(&[&tall[..WRITTEN_VOX_OFFSET], &plain[WRITTEN_VOX_OFFSET..]].concat()).unwrap();
         let claims_more = writer.finish().unwrap();
-        assert!(read_blocked::<i16>(&claims_more, "t", &limits).is_none());
+        assert!(overlapped::<i16>(&claims_more[..], claims_more.len()).is_none());
         let read = read_nifti_from::<i16>(&claims_more, "t", &limits);
         assert!(matches!(read, Err(NiftiError::TruncatedData { .. })), "{read:?}");
 
@@ -1131,7 +1088,7 @@ mod tests {
         let mut corrupt = blocked(&vol, WRITTEN_VOX_OFFSET);
         let at = corrupt.len() - 100;
         corrupt[at] ^= 0x5a;
-        assert!(read_blocked::<i16>(&corrupt, "t", &limits).is_none());
+        assert!(overlapped::<i16>(&corrupt[..], corrupt.len()).is_none());
         assert!(matches!(
             read_nifti_from::<i16>(&corrupt, "t", &limits),
             Err(NiftiError::CorruptGzip { .. })
@@ -1157,15 +1114,10 @@ mod tests {
         // left is refused, whatever it holds.
         assert!(overlapped::<i16>(&file[..], file.len() / 2).is_none());
         for bad in altered.chain((0..file.len()).map(|cut| file[..cut].to_vec())) {
-            let parallel = read_blocked::<i16>(&bad, "t", &limits);
             let read = read_nifti_from::<i16>(&bad, "t", &limits);
-            // Read as it arrives, the file is taken exactly when it is taken whole, as that volume.
-            let arrived = overlapped::<i16>(&bad[..], bad.len());
-            assert_eq!(arrived.is_some(), parallel.is_some());
-            if let Some(parallel) = parallel {
-                let parallel = parallel.unwrap();
-                assert_eq!(parallel.as_slice(), read.unwrap().as_slice());
-                assert_eq!(arrived.unwrap(), parallel);
+            if let Some(parallel) = overlapped::<i16>(&bad[..], bad.len()) {
+                assert_eq!(parallel, streamed::<i16>(&bad).unwrap());
+                assert_eq!(parallel, read.unwrap());
             }
         }
     }
