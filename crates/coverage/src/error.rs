@@ -80,6 +80,25 @@ pub enum CoverageError {
         /// Triangles of the whole surface.
         whole: usize,
     },
+    /// Centerline points given for a surface's triangles ([`crate::Surface::with_triangle_points`]) that
+    /// are not one per triangle.
+    #[error("{given} centerline points given for the {triangles} triangles of the surface, not one each")]
+    TrianglePointsLength {
+        /// Points given.
+        given: usize,
+        /// Triangles of the surface.
+        triangles: usize,
+    },
+    /// A triangle's given centerline point is not a point of the centerline.
+    #[error("triangle {triangle} is given centerline point {point}, but the centerline has {points} points")]
+    TrianglePointOutOfRange {
+        /// The triangle.
+        triangle: usize,
+        /// The point given for it.
+        point: u32,
+        /// Points of the centerline.
+        points: usize,
+    },
     /// Two coverages of different surfaces, or measured by different methods, cannot be combined.
     #[error("cannot combine coverages: {0}")]
     Incompatible(&'static str),

@@ -2,6 +2,7 @@
 //! clusters, for the views' scans and the polyps' ball queries.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// The smallest cell side, mm: finer cells only cost memory for the point sets here.
 const MIN_CELL_MM: f64 = 2.0;
@@ -81,9 +82,17 @@ impl PointGrid {
             cluster_end: Vec::new(),
             cluster_box: Vec::new(),
         };
-        let cell_of: Vec<usize> = points.iter().map(|&p| grid.flat(grid.cell_of(p))).collect();
+        // Each point's cell and sub-cell, worked out once and in parallel: computed in the sort's keys
+        // instead, they took three quarters of the grid's time.
+        let placed: Vec<(usize, u8)> = points
+            .par_iter()
+            .map(|&p| {
+                let cell = grid.cell_of(p);
+                (grid.flat(cell), grid.sub_cell_order(cell, p))
+            })
+            .collect();
         let mut start = vec![0u32; dims.iter().product::<usize>() + 1];
-        for &c in &cell_of {
+        for &(c, _) in &placed {
             start[c + 1] += 1;
         }
         for c in 1..start.len() {
@@ -91,27 +100,26 @@ impl PointGrid {
         }
         let mut next = start.clone();
         let mut ids = vec![0u32; points.len()];
-        for (id, &c) in cell_of.iter().enumerate() {
+        for (id, &(c, _)) in placed.iter().enumerate() {
             ids[next[c] as usize] = id as u32;
             next[c] += 1;
         }
-        for c in 0..start.len() - 1 {
-            let cell_ids = &mut ids[start[c] as usize..start[c + 1] as usize];
-            cell_ids.sort_by_cached_key(|&id| (grid.sub_cell_order(points[id as usize]), id));
-        }
-        grid.positions = ids.iter().map(|&id| points[id as usize]).collect();
+        // Cell by cell (each a run of equal cells in `ids`), in parallel.
+        ids.par_chunk_by_mut(|&a, &b| placed[a as usize].0 == placed[b as usize].0)
+            .for_each(|cell_ids| cell_ids.sort_unstable_by_key(|&id| (placed[id as usize].1, id)));
+        grid.positions = ids.par_iter().map(|&id| points[id as usize]).collect();
         (grid.start, grid.ids) = (start, ids);
         grid.cut_clusters();
         grid
     }
 
-    /// Position of the sub-cell holding `p` along the Z-order curve through its cell's sub-cells.
-    fn sub_cell_order(&self, p: DVec3) -> u32 {
-        let cell = self.cell_of(p);
+    /// Position of the sub-cell holding `p` along the Z-order curve through the sub-cells of `cell`, the
+    /// cell holding it (clamped into the grid).
+    fn sub_cell_order(&self, cell: [usize; 3], p: DVec3) -> u8 {
         let (lo, _) = self.cell_box(cell);
-        let sub = [0, 1, 2].map(|a| (((p[a] - lo[a]) / self.cell * SUB_CELLS).max(0.0) as u32).min(3));
+        let sub = [0, 1, 2].map(|a| (((p[a] - lo[a]) / self.cell * SUB_CELLS).max(0.0) as u8).min(3));
         // Interleave the two bits of each axis: x in bits 0 and 3, y in 1 and 4, z in 2 and 5.
-        (0..2).map(|bit| (0..3).map(|a| (sub[a] >> bit & 1) << (3 * bit + a)).sum::<u32>()).sum()
+        (0..2).map(|bit| (0..3).map(|a| (sub[a] >> bit & 1) << (3 * bit + a)).sum::<u8>()).sum()
     }
 
     /// Cuts every cell's points, in order, into clusters of at most [`CLUSTER_POINTS`] and boxes them.

@@ -3,6 +3,7 @@
 
 use flyover_mesh::SurfaceMesh;
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::CoverageError;
 
@@ -27,11 +28,15 @@ pub(crate) struct Samples {
 }
 
 impl Samples {
-    /// Samples `mesh` at about one sample per `sample_area_mm2` (validated > 0 by the caller).
-    pub(crate) fn new(mesh: &SurfaceMesh, sample_area_mm2: f64) -> Result<Self, CoverageError> {
-        let areas: Vec<f64> = (0..mesh.triangle_count()).map(|t| triangle_area(mesh, t)).collect();
+    /// Samples `mesh`, whose triangles' areas are `areas`, at about one sample per `sample_area_mm2`
+    /// (validated > 0 by the caller). In parallel, each triangle's samples in the same place as in order.
+    pub(crate) fn new(
+        mesh: &SurfaceMesh,
+        areas: &[f64],
+        sample_area_mm2: f64,
+    ) -> Result<Self, CoverageError> {
         let subdivision: Vec<u32> = areas
-            .iter()
+            .par_iter()
             .map(|&a| ((a / sample_area_mm2).sqrt().ceil() as u64).clamp(1, MAX_SUBDIVISION) as u32)
             .collect();
         let total: u64 = subdivision.iter().map(|&n| u64::from(n) * u64::from(n)).sum();
@@ -44,13 +49,20 @@ impl Samples {
             });
         }
         let mut first = Vec::with_capacity(subdivision.len() + 1);
-        let mut positions = Vec::with_capacity(total as usize);
-        for (t, &n) in subdivision.iter().enumerate() {
-            first.push(positions.len() as u32);
-            let [a, b, c] = mesh.corners(t);
-            positions.extend(stratified(n).map(|[u, v]| a + (b - a) * u + (c - a) * v));
+        let mut count = 0;
+        for &n in &subdivision {
+            first.push(count);
+            count += n * n;
         }
-        first.push(positions.len() as u32);
+        first.push(count);
+        let positions = subdivision
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(t, &n)| {
+                let [a, b, c] = mesh.corners(t);
+                stratified(n).map(move |[u, v]| a + (b - a) * u + (c - a) * v)
+            })
+            .collect();
         Ok(Self { positions, first, subdivision })
     }
 
@@ -127,7 +139,8 @@ mod tests {
             vec![[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.2, 0.0, 0.0], [0.0, 0.2, 0.0]];
         let normals = vec![[0.0, 0.0, 1.0]; 5];
         let mesh = SurfaceMesh::new(positions, normals, vec![[0, 1, 2], [0, 3, 4]]).unwrap();
-        let samples = Samples::new(&mesh, 0.1).unwrap();
+        let areas: Vec<f64> = (0..2).map(|t| triangle_area(&mesh, t)).collect();
+        let samples = Samples::new(&mesh, &areas, 0.1).unwrap();
         // ⌈√20⌉ = 5 → 25 samples; the small one gets 1.
         assert_eq!((samples.count(0), samples.count(1), samples.len()), (25, 1, 26));
         assert_eq!(samples.of_triangle(1), 25..26);

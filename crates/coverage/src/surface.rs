@@ -5,6 +5,7 @@
 use flyover_centerline::{Centerline, PointIndex};
 use flyover_mesh::SurfaceMesh;
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::grid::PointGrid;
 use crate::pass::PassIndex;
@@ -39,24 +40,42 @@ impl<'m> Surface<'m> {
         centerline: &Centerline,
         params: &CoverageParams,
     ) -> Result<Self, CoverageError> {
+        Self::prepare(mesh, centerline, None, params)
+    }
+
+    /// [`Surface::new`] with each triangle's centerline point given: triangle `t`'s arc position is
+    /// that of point `points[t]` of `centerline`, such as the rings' (`flyover_rings::Rings::points`:
+    /// the point nearest to its centroid or, where their guard rerouted it, the nearest point of the
+    /// passage it sees), which spares finding the nearest points again (0.09 CPU-s on the clinical
+    /// phantom). Fails unless there is one point per triangle, each a point of `centerline`.
+    pub fn with_triangle_points(
+        mesh: &'m SurfaceMesh,
+        centerline: &Centerline,
+        points: &[u32],
+        params: &CoverageParams,
+    ) -> Result<Self, CoverageError> {
+        Self::prepare(mesh, centerline, Some(points), params)
+    }
+
+    fn prepare(
+        mesh: &'m SurfaceMesh,
+        centerline: &Centerline,
+        points: Option<&[u32]>,
+        params: &CoverageParams,
+    ) -> Result<Self, CoverageError> {
         params.validate()?;
-        // Sampling and its grid are serial; the triangles' areas and arc positions are made beside them
-        // (the whole surface's pass index, in parallel, after the grid).
-        let (sampled, located) = rayon::join(
-            || {
-                let samples = Samples::new(mesh, params.sample_area_mm2)?;
-                let grid = PointGrid::new(samples.positions(), SAMPLE_CELL_MM);
-                let whole_index = PassIndex::whole(mesh, &samples, &grid);
-                Ok::<_, CoverageError>((samples, grid, whole_index))
-            },
-            || {
-                let areas: Vec<f64> = (0..mesh.triangle_count()).map(|t| triangle_area(mesh, t)).collect();
-                let arcs = ArcLocator::new(centerline)?;
-                let triangle_arc_mm = arcs.of_triangles(mesh);
-                Ok::<_, CoverageError>((areas, arcs, triangle_arc_mm))
-            },
-        );
-        let ((samples, grid, whole_index), (areas, arcs, triangle_arc_mm)) = (sampled?, located?);
+        // Phase after phase, each on every core: the sampling and its grid, once serial beside the
+        // nearest points, left a core idle when those are given.
+        let arcs = ArcLocator::new(centerline)?;
+        let triangle_arc_mm = match points {
+            Some(points) => arcs.of_points(mesh, points)?,
+            None => arcs.of_triangles(mesh),
+        };
+        let areas: Vec<f64> =
+            (0..mesh.triangle_count()).into_par_iter().map(|t| triangle_area(mesh, t)).collect();
+        let samples = Samples::new(mesh, &areas, params.sample_area_mm2)?;
+        let grid = PointGrid::new(samples.positions(), SAMPLE_CELL_MM);
+        let whole_index = PassIndex::whole(mesh, &samples, &grid);
         let total_area_mm2 = areas.iter().sum();
         Ok(Self {
             mesh,
@@ -162,5 +181,26 @@ impl ArcLocator {
     fn of_triangles(&self, mesh: &SurfaceMesh) -> Vec<f64> {
         let nearest = self.index.nearest_to_each(mesh.triangle_count(), |t| centroid(mesh, t));
         nearest.iter().map(|found| self.arcs[found.point as usize]).collect()
+    }
+
+    /// The arc positions of the centerline points `points`, one per triangle of `mesh`.
+    fn of_points(&self, mesh: &SurfaceMesh, points: &[u32]) -> Result<Vec<f64>, CoverageError> {
+        if points.len() != mesh.triangle_count() {
+            return Err(CoverageError::TrianglePointsLength {
+                given: points.len(),
+                triangles: mesh.triangle_count(),
+            });
+        }
+        points
+            .iter()
+            .enumerate()
+            .map(|(triangle, &point)| {
+                self.arcs.get(point as usize).copied().ok_or(CoverageError::TrianglePointOutOfRange {
+                    triangle,
+                    point,
+                    points: self.arcs.len(),
+                })
+            })
+            .collect()
     }
 }

@@ -386,6 +386,51 @@ fn bad_passes_are_refused_with_their_index() {
     assert!(matches!(agreement_pp(&a, &b), Err(CoverageError::Incompatible(_))));
 }
 
+/// A surface given each triangle's centerline point takes its arc positions from those points, and
+/// given the nearest points is the surface that finds them; points that do not fit are refused.
+#[test]
+fn triangle_points_give_the_arcs_and_bad_ones_are_refused() {
+    let mesh = closed_tube(LENGTH, false);
+    let centerline = axis_centerline();
+    let params = CoverageParams::default();
+    let points = centerline.points();
+    let centroid = |t: usize| mesh.corners(t).into_iter().sum::<DVec3>() / 3.0;
+    let distance = |t: usize, p: u32| points[p as usize].position_mm.distance(centroid(t));
+    let nearest: Vec<u32> = (0..mesh.triangle_count())
+        .map(|t| (0..points.len() as u32).min_by(|&a, &b| distance(t, a).total_cmp(&distance(t, b))).unwrap())
+        .collect();
+    let found = Surface::new(&mesh, &centerline, &params).unwrap();
+    let given = Surface::with_triangle_points(&mesh, &centerline, &nearest, &params).unwrap();
+    assert_eq!((given.sample_count(), given.area_mm2()), (found.sample_count(), found.area_mm2()));
+    for (t, &p) in nearest.iter().enumerate() {
+        let (a, b) = (given.triangle_arc_mm(t), found.triangle_arc_mm(t));
+        // Where two points are equally near, either may be the nearest.
+        let tie = (0..points.len() as u32)
+            .any(|q| points[q as usize].arc_mm == b && distance(t, q) == distance(t, p));
+        assert!(a == b || tie, "triangle {t}: arc {a} given, {b} found");
+    }
+    // Any points: their own arcs.
+    let last = points.len() as u32 - 1;
+    let farther: Vec<u32> = nearest.iter().map(|&p| (p + 7).min(last)).collect();
+    let moved = Surface::with_triangle_points(&mesh, &centerline, &farther, &params).unwrap();
+    assert!(farther.iter().enumerate().all(|(t, &p)| moved.triangle_arc_mm(t) == points[p as usize].arc_mm));
+    assert!(
+        (0..mesh.triangle_count()).filter(|&t| moved.triangle_arc_mm(t) != found.triangle_arc_mm(t)).count()
+            > 1000
+    );
+    let err =
+        |points: &[u32]| Surface::with_triangle_points(&mesh, &centerline, points, &params).unwrap_err();
+    let e = err(&nearest[1..]);
+    assert!(
+        matches!(e, CoverageError::TrianglePointsLength { given, triangles } if given + 1 == triangles),
+        "{e}"
+    );
+    let mut beyond = nearest.clone();
+    beyond[5] = last + 1;
+    let e = err(&beyond);
+    assert!(matches!(e, CoverageError::TrianglePointOutOfRange { triangle: 5, .. }), "{e}");
+}
+
 #[test]
 fn the_report_has_exactly_the_issue_keys_and_unions_for_both() {
     let (mesh, [forward, backward]) = folded_tube_and_cameras();

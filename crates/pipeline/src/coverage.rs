@@ -107,7 +107,13 @@ pub(crate) fn measure(
 ) -> Result<CoverageOutcome, PipelineError> {
     let started = Instant::now();
     let side = params.view_side;
-    let surface = Surface::new(inputs.mesh, inputs.centerline, &params.coverage)?;
+    // The rings have each triangle's centerline point already: the surface takes its arc from it.
+    let surface = Surface::with_triangle_points(
+        inputs.mesh,
+        inputs.centerline,
+        inputs.rings.points(),
+        &params.coverage,
+    )?;
     let whole = &inputs.scenes.whole;
     let through_views =
         [&inputs.fly_through[0], &inputs.fly_through[1]].map(|path| views_of(path.frames(), side, side));
