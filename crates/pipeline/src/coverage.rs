@@ -17,6 +17,7 @@ use flyover_phantom::GroundTruth;
 use flyover_render::{Scene, View, views_of};
 use flyover_rings::Rings;
 use flyover_split::{Halves, SplitParams};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::{PipelineError, Scenes};
@@ -147,28 +148,51 @@ pub(crate) fn measure(
             .collect()
     });
     let both_through = antegrade.union(&retrograde)?;
-    let profiles = PROFILE_NAVIGATIONS
-        .into_iter()
-        .zip([&flyover, &flyover_union, &antegrade, &retrograde, &both_through])
-        .map(|(navigation, c)| Ok(ArcProfile { navigation, bins: c.along_centerline(params.arc_bin_mm)? }))
-        .collect::<Result<_, PipelineError>>()?;
-    let report = coverage_report(&ReportInputs {
-        // The fly-over's retrograde flight is its antegrade one (see above): both directions are it too.
-        flyover: Directions { antegrade: &flyover, retrograde: &flyover, both: &flyover },
-        flyover_union_0_90: &flyover_union,
-        flythrough: Directions { antegrade: &antegrade, retrograde: &retrograde, both: &both_through },
-        // What is left for the reader after both split orientations.
-        patches_of: &flyover_union,
-        polyps: &polyps,
-        methods_agree_pp,
-        seconds: started.elapsed().as_secs_f64(),
-    })?;
+    // What is left is serial within each coverage (its patches, profile, colours): the coverages side by
+    // side, 0.03 s on one core for the clinical phantom.
+    let profile = |(navigation, c): (&'static str, &Coverage<'_>)| {
+        Ok(ArcProfile { navigation, bins: c.along_centerline(params.arc_bin_mm)? })
+    };
+    let coloured = |c: &Coverage<'_>| (coverage_colors(c), flyover_coverage::summary(c));
+    let ((profiles, report), ((flyover_colors, flyover_summary), (flythrough_colors, flythrough_summary))) =
+        rayon::join(
+            || {
+                rayon::join(
+                    || {
+                        PROFILE_NAVIGATIONS
+                            .into_par_iter()
+                            .zip([&flyover, &flyover_union, &antegrade, &retrograde, &both_through])
+                            .map(profile)
+                            .collect::<Result<Vec<_>, PipelineError>>()
+                    },
+                    || {
+                        coverage_report(&ReportInputs {
+                            // The fly-over's retrograde flight is its antegrade one (see above): both
+                            // directions are it too.
+                            flyover: Directions { antegrade: &flyover, retrograde: &flyover, both: &flyover },
+                            flyover_union_0_90: &flyover_union,
+                            flythrough: Directions {
+                                antegrade: &antegrade,
+                                retrograde: &retrograde,
+                                both: &both_through,
+                            },
+                            // What is left for the reader after both split orientations.
+                            patches_of: &flyover_union,
+                            polyps: &polyps,
+                            methods_agree_pp,
+                            seconds: started.elapsed().as_secs_f64(),
+                        })
+                    },
+                )
+            },
+            || rayon::join(|| coloured(&flyover), || coloured(&both_through)),
+        );
     Ok(CoverageOutcome {
-        report,
-        flyover_colors: coverage_colors(&flyover),
-        flythrough_colors: coverage_colors(&both_through),
-        profiles,
-        summaries: [flyover_coverage::summary(&flyover), flyover_coverage::summary(&both_through)],
+        report: report?,
+        flyover_colors,
+        flythrough_colors,
+        profiles: profiles?,
+        summaries: [flyover_summary, flythrough_summary],
         cross_check_seconds,
     })
 }
