@@ -4,6 +4,7 @@
 //! scenes (BVHs) of the whole surface and the halves are built once for both stages and timed in
 //! `stages.render.bvh_seconds`; those of the 90° halves are built, and timed, here.
 
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use flyover_camera::{CameraPath, FlyOverParams, View as Shows};
@@ -108,13 +109,19 @@ pub(crate) fn measure(
 ) -> Result<CoverageOutcome, PipelineError> {
     let started = Instant::now();
     let side = params.view_side;
-    // The rings have each triangle's centerline point already: the surface takes its arc from it.
-    let surface = Surface::with_triangle_points(
-        inputs.mesh,
-        inputs.centerline,
-        inputs.rings.points(),
-        &params.coverage,
-    )?;
+    // The 90° repeat's split, cameras and scenes are made beside the surface, before the navigations:
+    // its two scenes are built one after the other in the buffers of the pipeline's halves, already in
+    // memory, while the surface (bound by first touches of its own fresh memory) takes the other core.
+    let turned_halves = OnceLock::new();
+    let (surface, turned) = rayon::join(
+        // The rings have each triangle's centerline point already: the surface takes its arc from it.
+        || {
+            let points = inputs.rings.points();
+            Surface::with_triangle_points(inputs.mesh, inputs.centerline, points, &params.coverage)
+        },
+        || turned(inputs, &turned_halves),
+    );
+    let (surface, turned) = (surface?, turned?);
     let whole = &inputs.scenes.whole;
     let through_views =
         [&inputs.fly_through[0], &inputs.fly_through[1]].map(|path| views_of(path.frames(), side, side));
@@ -129,11 +136,11 @@ pub(crate) fn measure(
         let all = checked.extended(&[Pass::whole(whole, &other_views)])?;
         Ok::<_, flyover_coverage::CoverageError>((checked, all))
     };
-    // All navigations at once: each one's views run in parallel, but its last views, and the 90°
-    // repeat's largely serial split, cameras and scenes, would leave a core idle if they ran in turn.
+    // All navigations at once: each one's views run in parallel, but its last views would leave a core
+    // idle if they ran in turn.
     let ((antegrade, retrograde), flyovers) = rayon::join(
         || rayon::join(antegrade, || through(&retro_views)),
-        || both_fly_overs(inputs, &surface, side),
+        || both_fly_overs(inputs, &surface, &turned, side),
     );
     let ((checked, antegrade), retrograde) = (antegrade?, retrograde?);
     let (flyover, flyover_union) = flyovers?;
@@ -197,33 +204,44 @@ pub(crate) fn measure(
     })
 }
 
-/// The fly-over at the pipeline's split, and what it and its repeat with the split turned by 90° saw
+/// The fly-over at the pipeline's split, and what it and its repeat with the split `turned` by 90° saw
 /// together. The repeat is measured on top of the first fly-over, so its views skip what that one saw
 /// (some 99 % of the surface) and cost only the rest; the union is exactly that of the two measured apart.
-/// Its split and cameras are made while the first fly-over is measured.
 fn both_fly_overs<'s>(
     inputs: &CoverageInputs<'_>,
     surface: &'s Surface<'s>,
+    turned: &Turned<'_>,
     side: u32,
 ) -> Result<(Coverage<'s>, Coverage<'s>), PipelineError> {
-    let turn = || {
-        let turned = SplitParams { angle_deg: inputs.split.angle_deg + 90.0, ..*inputs.split };
-        let halves = flyover_split::split(inputs.mesh, inputs.centerline, inputs.rings, &turned)?;
-        let cameras =
-            flyover_camera::fly_over(inputs.centerline, &halves, inputs.rings, inputs.fly_over_params)?;
-        Ok::<_, PipelineError>((halves, cameras))
-    };
-    let first = || {
-        let passes = FlyOverPasses::new(inputs.halves, &inputs.scenes.halves, inputs.fly_over, side)?;
-        Ok::<_, PipelineError>(measure_coverage(surface, &passes.passes(), Method::IdBuffer)?)
-    };
-    let (flyover, turned) = rayon::join(first, turn);
-    let (flyover, (halves, cameras)) = (flyover?, turned?);
-    let scene_of = |half: usize| Scene::new(halves.halves()[half].mesh());
-    let (scene_1, scene_2) = rayon::join(|| scene_of(0), || scene_of(1));
-    let scenes = [scene_1?, scene_2?];
-    let both = flyover.extended(&FlyOverPasses::new(&halves, &scenes, &cameras, side)?.passes())?;
+    let passes = FlyOverPasses::new(inputs.halves, &inputs.scenes.halves, inputs.fly_over, side)?;
+    let flyover = measure_coverage(surface, &passes.passes(), Method::IdBuffer)?;
+    let turned_passes = FlyOverPasses::new(turned.halves, &turned.scenes, &turned.cameras, side)?;
+    let both = flyover.extended(&turned_passes.passes())?;
     Ok((flyover, both))
+}
+
+/// The fly-over again with the split turned by 90°: its halves, its cameras and the halves' scenes.
+struct Turned<'h> {
+    halves: &'h Halves,
+    cameras: CameraPath,
+    scenes: [Scene<'h>; 2],
+}
+
+/// Splits the surface with the split turned by 90° (into `halves`, which keeps the halves for the scenes
+/// to cast against), places the fly-over's cameras on them and builds their scenes, in turn, with the
+/// builder of the pipeline's halves: its buffers, already in memory, serve again.
+fn turned<'h>(
+    inputs: &CoverageInputs<'_>,
+    halves: &'h OnceLock<Halves>,
+) -> Result<Turned<'h>, PipelineError> {
+    let split = SplitParams { angle_deg: inputs.split.angle_deg + 90.0, ..*inputs.split };
+    let split = flyover_split::split(inputs.mesh, inputs.centerline, inputs.rings, &split)?;
+    let halves = halves.get_or_init(|| split);
+    let cameras = flyover_camera::fly_over(inputs.centerline, halves, inputs.rings, inputs.fly_over_params)?;
+    let mut builder = inputs.scenes.take_builder();
+    let [h1, h2] = halves.halves();
+    let scenes = [builder.build(h1.mesh())?, builder.build(h2.mesh())?];
+    Ok(Turned { halves, cameras, scenes })
 }
 
 /// A fly-over's views, each half's to be cast against that half only.

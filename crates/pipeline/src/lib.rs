@@ -33,7 +33,7 @@ use flyover_camera::{CameraPath, Direction, FlyOverParams, FlyThroughParams};
 use flyover_centerline::{Centerline, CenterlineParams, DistanceField};
 use flyover_mesh::{MeshParams, SurfaceMesh};
 use flyover_phantom::{Phantom, PhantomParams};
-use flyover_render::Scene;
+use flyover_render::{Scene, SceneBuilder};
 use flyover_rings::{RingParams, Rings};
 use flyover_split::{Halves, SplitParams};
 use flyover_volume::{LumenMask, SegmentParams, Volume};
@@ -766,6 +766,18 @@ pub(crate) struct Scenes<'m> {
     halves: [Scene<'m>; 2],
     /// Time to build them, s.
     seconds: f64,
+    /// The halves' builder, its buffers kept for the coverage stage's scenes of its 90° split: reused,
+    /// they spare those two builds the first touch of about 220 MB of fresh memory on the clinical
+    /// phantom. Taken by the first to ask.
+    builder: std::sync::Mutex<Option<SceneBuilder>>,
+}
+
+impl Scenes<'_> {
+    /// The builder the halves' scenes were built with (a fresh one once taken).
+    pub(crate) fn take_builder(&self) -> SceneBuilder {
+        let mut kept = self.builder.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        kept.take().unwrap_or_default()
+    }
 }
 
 /// The scenes in `cell`, built (and timed) there on first use.
@@ -781,11 +793,13 @@ fn scenes_of<'c, 'm>(
     let [h1, h2] = halves.halves();
     // The whole surface has as many triangles as both halves: one core builds it while the other builds
     // the halves (obvhs's own threads leave most of each build serial).
+    let mut builder = SceneBuilder::new();
     let (whole, (first, second)) =
-        rayon::join(|| Scene::new(mesh), || (Scene::new(h1.mesh()), Scene::new(h2.mesh())));
+        rayon::join(|| Scene::new(mesh), || (builder.build(h1.mesh()), builder.build(h2.mesh())));
     let (whole, halves) = (whole?, [first?, second?]);
     let seconds = started.elapsed().as_secs_f64();
-    Ok(cell.get_or_init(|| Scenes { whole, halves, seconds }))
+    let builder = std::sync::Mutex::new(Some(builder));
+    Ok(cell.get_or_init(|| Scenes { whole, halves, seconds, builder }))
 }
 
 /// Runs `f`, returning its result and its wall time in seconds.

@@ -73,7 +73,7 @@ pub use export::{
     ExportError, write_gif, write_gif_to, write_png, write_png_frames, write_png_to, write_views_json,
 };
 pub use frames::{view_of, views_of};
-pub use scene::Scene;
+pub use scene::{Scene, SceneBuilder};
 pub use shade::{Rendering, ShadeParams, render, shade};
 pub use stats::RenderStats;
 pub use summary::summary;

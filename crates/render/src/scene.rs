@@ -75,42 +75,34 @@ impl std::fmt::Debug for Scene<'_> {
     }
 }
 
-/// obvhs's `build_cwbvh_from_tris` with `very_fast_build` parameters, step by step, without its debug-build
-/// validation: that asserts the tree is shallower than obvhs's own 32-entry traversal stack, which the
-/// regular staircase surface of a straight, axis-aligned tube exceeds (`tests/degenerate.rs` in the
-/// pipeline), while our traversal keeps its stack in a `Vec` and takes any depth. No spatial splits:
-/// every triangle sits in exactly one leaf, so slot → id is a plain lookup. The binary tree is collapsed
-/// to the wide one by our own [`collapse`], which gives obvhs's tree in less time and memory (0.12–0.15 s
-/// instead of 0.21–0.23 s for the clinical surface's 1.2 million triangles, and 17 MB of decisions
-/// instead of 135 MB). Children are not put in obvhs's per-octant order: our traversal sorts each
-/// node's children by their distance along the ray (or the packet's) itself.
-fn build_cwbvh(triangles: &[Triangle]) -> CwBvh {
-    collapse(&build_bvh2(triangles), BvhBuildParams::very_fast_build().max_prims_per_leaf.clamp(1, 3))
+/// What building a scene writes besides the scene: obvhs's PLOC builder, the binary tree it builds, the
+/// reinsertion pass's buffers and the triangles handed to them. A builder keeps them for its next build,
+/// which then writes into memory already touched instead of fresh pages: on the machines we measure, a
+/// first touch costs about 1.5 µs a 4 KiB page, and one half of the clinical surface fills about 110 MB
+/// of these buffers (0.04 CPU-s of first touches). Whatever it built before, it builds the tree
+/// [`Scene::new`] builds, bit for bit.
+#[derive(Default)]
+pub struct SceneBuilder {
+    ploc: PlocBuilder,
+    bvh2: Bvh2,
+    reinsertion: ReinsertionOptimizer,
+    triangles: Vec<Triangle>,
 }
 
-/// The binary BVH the wide one is collapsed from, one triangle a leaf: PLOC and reinsertion.
-///
-/// `very_fast_build` (the shortest PLOC search, a 1 % reinsertion batch) rather than `medium_build`:
-/// on the clinical surface it builds in 0.56 s instead of 0.76 s, and the coverage stage's packets and
-/// the bench's primary rays cost no more on its tree (marching-cubes triangles are small and even).
-pub(crate) fn build_bvh2(triangles: &[Triangle]) -> Bvh2 {
-    let params = BvhBuildParams::very_fast_build();
-    let mut bvh2 = PlocBuilder::with_capacity(triangles.len()).build(
-        params.ploc_search_distance,
-        triangles,
-        (0..triangles.len() as u32).collect(),
-        params.sort_precision,
-        params.search_depth_threshold,
-    );
-    ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
-    bvh2
+impl std::fmt::Debug for SceneBuilder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SceneBuilder").field("triangles", &self.triangles.capacity()).finish()
+    }
 }
 
-impl<'m> Scene<'m> {
-    /// Builds the BVH of `mesh`: obvhs's PLOC builder with reinsertion (`very_fast_build`), collapsed to an
-    /// 8-wide compressed BVH with up to three triangles a leaf. Deterministic: the same mesh gives the same
-    /// hierarchy.
-    pub fn new(mesh: &'m SurfaceMesh) -> Result<Self, RenderError> {
+impl SceneBuilder {
+    /// A builder with nothing kept yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The scene of `mesh`, as [`Scene::new`] builds it.
+    pub fn build<'m>(&mut self, mesh: &'m SurfaceMesh) -> Result<Scene<'m>, RenderError> {
         let corners = |t: usize| mesh.triangles()[t].map(|v| mesh.positions()[v as usize]);
         let kernel_of = |t: usize| {
             let [a, b, c] = corners(t);
@@ -119,16 +111,60 @@ impl<'m> Scene<'m> {
         if (0..mesh.triangle_count()).all(|t| kernel_of(t).is_degenerate()) {
             return Err(RenderError::DegenerateMesh { triangles: mesh.triangle_count() });
         }
-        let triangles: Vec<Triangle> = (0..mesh.triangle_count())
-            .map(|t| {
-                let [a, b, c] = corners(t);
-                Triangle { v0: a.into(), v1: b.into(), v2: c.into() }
-            })
-            .collect();
-        let bvh = build_cwbvh(&triangles);
+        self.triangles.clear();
+        self.triangles.extend((0..mesh.triangle_count()).map(|t| {
+            let [a, b, c] = corners(t);
+            Triangle { v0: a.into(), v1: b.into(), v2: c.into() }
+        }));
+        self.build_bvh2();
+        let bvh = collapse(&self.bvh2, BvhBuildParams::very_fast_build().max_prims_per_leaf.clamp(1, 3));
         let mesh_ids = bvh.primitive_indices.clone();
         let kernel = mesh_ids.iter().map(|&id| kernel_of(id as usize)).collect();
-        Ok(Self { mesh, bvh, kernel, mesh_ids, walk: OnceLock::new() })
+        Ok(Scene { mesh, bvh, kernel, mesh_ids, walk: OnceLock::new() })
+    }
+
+    /// The binary BVH of the builder's triangles, one triangle a leaf: PLOC and reinsertion, into
+    /// `self.bvh2`. The wide tree is collapsed from it (see [`Scene::new`]).
+    ///
+    /// `very_fast_build` (the shortest PLOC search, a 1 % reinsertion batch) rather than `medium_build`:
+    /// on the clinical surface it builds in 0.56 s instead of 0.76 s, and the coverage stage's packets and
+    /// the bench's primary rays cost no more on its tree (marching-cubes triangles are small and even).
+    fn build_bvh2(&mut self) {
+        let params = BvhBuildParams::very_fast_build();
+        self.ploc.build_with_bvh(
+            &mut self.bvh2,
+            params.ploc_search_distance,
+            &self.triangles,
+            (0..self.triangles.len() as u32).collect(),
+            params.sort_precision,
+            params.search_depth_threshold,
+        );
+        self.reinsertion.run(&mut self.bvh2, params.reinsertion_batch_ratio, None);
+    }
+}
+
+/// The binary BVH [`Scene::new`] collapses for `triangles`, by a fresh builder.
+#[cfg(test)]
+pub(crate) fn build_bvh2(triangles: &[Triangle]) -> Bvh2 {
+    let mut builder = SceneBuilder { triangles: triangles.to_vec(), ..SceneBuilder::default() };
+    builder.build_bvh2();
+    builder.bvh2
+}
+
+impl<'m> Scene<'m> {
+    /// Builds the BVH of `mesh`: obvhs's PLOC builder with reinsertion (`very_fast_build`, step by step,
+    /// without its debug-build validation: that asserts the tree is shallower than obvhs's own 32-entry
+    /// traversal stack, which the regular staircase surface of a straight, axis-aligned tube exceeds
+    /// (`tests/degenerate.rs` in the pipeline), while our traversal keeps its stack in a `Vec` and takes
+    /// any depth), collapsed to an 8-wide compressed BVH with up to three triangles a leaf by our own
+    /// [`collapse`], which gives obvhs's tree in less time and memory (0.12–0.15 s instead of 0.21–0.23 s
+    /// for the clinical surface's 1.2 million triangles, and 17 MB of decisions instead of 135 MB). No
+    /// spatial splits: every triangle sits in exactly one leaf, so slot → id is a plain lookup. Children
+    /// are not put in obvhs's per-octant order: our traversal sorts each node's children by their distance
+    /// along the ray (or the packet's) itself. Deterministic: the same mesh gives the same hierarchy.
+    /// A [`SceneBuilder`] builds the same, reusing its buffers from one build to the next.
+    pub fn new(mesh: &'m SurfaceMesh) -> Result<Self, RenderError> {
+        SceneBuilder::new().build(mesh)
     }
 
     /// The mesh this scene casts against.
@@ -601,6 +637,21 @@ mod tests {
     fn plane_distance(mesh: &SurfaceMesh, t: usize, origin: DVec3, direction: DVec3) -> f64 {
         let normal = mesh.face_area_vector(t);
         normal.dot(mesh.corners(t)[0] - origin) / normal.dot(direction)
+    }
+
+    /// A builder that built other scenes before builds the tree a fresh one builds: larger, smaller and
+    /// equal meshes in turn, node for node and slot for slot.
+    #[test]
+    fn a_reused_builder_builds_what_a_fresh_one_builds() {
+        let meshes = [height_field(60), height_field(30), height_field(45), height_field(45)];
+        let mut builder = SceneBuilder::new();
+        for mesh in &meshes {
+            let (reused, fresh) = (builder.build(mesh).unwrap(), Scene::new(mesh).unwrap());
+            assert!(reused.bvh.nodes == fresh.bvh.nodes, "{} triangles", mesh.triangle_count());
+            assert_eq!(reused.mesh_ids, fresh.mesh_ids);
+            assert_eq!(format!("{:?}", reused.kernel), format!("{:?}", fresh.kernel));
+            assert!(fresh.bvh.nodes.len() > 100);
+        }
     }
 
     #[test]
