@@ -29,7 +29,8 @@ pub(crate) struct Samples {
 
 impl Samples {
     /// Samples `mesh`, whose triangles' areas are `areas`, at about one sample per `sample_area_mm2`
-    /// (validated > 0 by the caller). In parallel, each triangle's samples in the same place as in order.
+    /// (validated > 0 by the caller). In parallel, into the order a serial pass gives: triangle by
+    /// triangle.
     pub(crate) fn new(
         mesh: &SurfaceMesh,
         areas: &[f64],

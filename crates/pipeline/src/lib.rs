@@ -767,8 +767,8 @@ pub(crate) struct Scenes<'m> {
     /// Time to build them, s.
     seconds: f64,
     /// The halves' builder, its buffers kept for the coverage stage's scenes of its 90° split: reused,
-    /// they spare those two builds the first touch of about 220 MB of fresh memory on the clinical
-    /// phantom. Taken by the first to ask.
+    /// they spare each of those two builds the first touch of about 110 MB of fresh memory on the
+    /// clinical phantom. Taken by the first to ask.
     builder: std::sync::Mutex<Option<SceneBuilder>>,
 }
 
