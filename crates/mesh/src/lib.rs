@@ -38,6 +38,8 @@ mod march;
 mod smooth;
 mod stats;
 mod surface;
+#[cfg(test)]
+mod testing;
 mod topology;
 
 pub use export::{

@@ -6,8 +6,6 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::stats::edge_uses;
-
 /// Shrinking step.
 const LAMBDA: f64 = 0.5;
 /// Inflating step; |μ| slightly above λ passes low frequencies (the shape) almost unchanged.
@@ -72,9 +70,71 @@ fn adjacency(vertices: usize, edges: impl Iterator<Item = (u32, u32)> + Clone) -
     (start, neighbours)
 }
 
+/// How an undirected edge is used by the triangles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct EdgeUse {
+    /// Smaller and larger vertex index.
+    ends: (u32, u32),
+    /// Triangles along the edge.
+    triangles: u32,
+    /// Of those, how many run from the smaller to the larger index.
+    forward: u32,
+}
+
+/// Every undirected edge of the triangles, sorted by its ends: the smoothing's neighbours and boundary.
+///
+/// The triangles' sides are split by direction (from the smaller vertex to the larger, or back) into two
+/// lists of edge keys (`smaller << 32 | larger`), each sorted as plain integers, and merged: a third of
+/// the time of sorting the sides as tuples with their direction, and the same on any number of threads.
+fn edge_uses(triangles: &[[u32; 3]]) -> Vec<EdgeUse> {
+    let sides = || triangles.par_iter().flat_map_iter(|t| (0..3).map(move |n| (t[n], t[(n + 1) % 3])));
+    let key = |(a, b): (u32, u32)| u64::from(a.min(b)) << 32 | u64::from(a.max(b));
+    let sorted = |forward: bool| {
+        let mut keys: Vec<u64> = sides().filter(|&(a, b)| (a < b) == forward).map(key).collect();
+        keys.par_sort_unstable();
+        keys
+    };
+    let (forward, backward) = rayon::join(|| sorted(true), || sorted(false));
+    let mut uses: Vec<EdgeUse> = Vec::with_capacity(forward.len().max(backward.len()) + 1);
+    let (mut f, mut b) = (forward.iter().peekable(), backward.iter().peekable());
+    loop {
+        // The next key in either list, taken from the forward one on a tie.
+        let is_forward = match (f.peek(), b.peek()) {
+            (Some(x), Some(y)) => x <= y,
+            (Some(_), None) => true,
+            (None, Some(_)) => false,
+            (None, None) => break,
+        };
+        let k = *if is_forward { &mut f } else { &mut b }.next().expect("the list was just peeked at");
+        let ends = ((k >> 32) as u32, k as u32);
+        match uses.last_mut() {
+            Some(u) if u.ends == ends => {
+                u.triangles += 1;
+                u.forward += u32::from(is_forward);
+            }
+            _ => uses.push(EdgeUse { ends, triangles: 1, forward: u32::from(is_forward) }),
+        }
+    }
+    uses
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::{random_triangles, side_counts};
+
+    /// The merged sorted key lists give what a plain count of every side gives, on a soup of random
+    /// triangles over few vertices: edges of one, two and many triangles, either way round, and sides
+    /// from a vertex to itself.
+    #[test]
+    fn edge_uses_count_every_side_by_its_direction() {
+        let triangles: Vec<[u32; 3]> = random_triangles(7, 40).take(3000).collect();
+        let expected = side_counts(&triangles);
+        let uses = edge_uses(&triangles);
+        let got: Vec<_> = uses.iter().map(|u| (u.ends, (u.triangles, u.forward))).collect();
+        assert_eq!(got, expected.into_iter().collect::<Vec<_>>());
+        assert!(uses.iter().any(|u| u.ends.0 == u.ends.1) && uses.iter().any(|u| u.triangles > 2));
+    }
 
     #[test]
     fn flattens_a_bump_and_keeps_boundary() {

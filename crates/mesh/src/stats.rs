@@ -3,7 +3,6 @@
 use std::fmt::Write as _;
 
 use glam::DVec3;
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::SurfaceMesh;
@@ -39,76 +38,30 @@ pub struct MeshStats {
     pub bbox_max_mm: [f64; 3],
 }
 
-/// How an undirected edge is used by the triangles.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct EdgeUse {
-    /// Smaller and larger vertex index.
-    pub(crate) ends: (u32, u32),
-    /// Triangles along the edge.
-    pub(crate) triangles: u32,
-    /// Of those, how many run from the smaller to the larger index.
-    pub(crate) forward: u32,
-}
-
-/// Every undirected edge of the triangles, sorted by its ends.
-///
-/// The triangles' sides are split by direction (from the smaller vertex to the larger, or back) into two
-/// lists of edge keys (`smaller << 32 | larger`), each sorted as plain integers, and merged: a third of
-/// the time of sorting the sides as tuples with their direction, and the same on any number of threads.
-pub(crate) fn edge_uses(triangles: &[[u32; 3]]) -> Vec<EdgeUse> {
-    let sides = || triangles.par_iter().flat_map_iter(|t| (0..3).map(move |n| (t[n], t[(n + 1) % 3])));
-    let key = |(a, b): (u32, u32)| u64::from(a.min(b)) << 32 | u64::from(a.max(b));
-    let sorted = |forward: bool| {
-        let mut keys: Vec<u64> = sides().filter(|&(a, b)| (a < b) == forward).map(key).collect();
-        keys.par_sort_unstable();
-        keys
-    };
-    let (forward, backward) = rayon::join(|| sorted(true), || sorted(false));
-    let mut uses: Vec<EdgeUse> = Vec::with_capacity(forward.len().max(backward.len()) + 1);
-    let (mut f, mut b) = (forward.iter().peekable(), backward.iter().peekable());
-    loop {
-        // The next key in either list, taken from the forward one on a tie.
-        let is_forward = match (f.peek(), b.peek()) {
-            (Some(x), Some(y)) => x <= y,
-            (Some(_), None) => true,
-            (None, Some(_)) => false,
-            (None, None) => break,
-        };
-        let k = *if is_forward { &mut f } else { &mut b }.next().expect("the list was just peeked at");
-        let ends = ((k >> 32) as u32, k as u32);
-        match uses.last_mut() {
-            Some(u) if u.ends == ends => {
-                u.triangles += 1;
-                u.forward += u32::from(is_forward);
-            }
-            _ => uses.push(EdgeUse { ends, triangles: 1, forward: u32::from(is_forward) }),
-        }
-    }
-    uses
-}
-
-/// Computes the figures. The edges' sorts run in parallel, and the serial sums and the components beside
-/// them (they add up in triangle order, so they do not depend on the thread count).
+/// Computes the figures. The edges are counted from the mesh's [`Adjacency`](crate::Adjacency) (found
+/// here on first use, in parallel, and kept with the mesh for the stages after): no list of all edges is
+/// sorted, which took twice as long as finding the adjacency. The serial sums run beside it (they add up
+/// in triangle order, so they do not depend on the thread count).
 pub fn stats(mesh: &SurfaceMesh) -> MeshStats {
-    let (uses, ((lo, hi), referenced, area_mm2, enclosed_volume_mm3, components)) = rayon::join(
-        || edge_uses(mesh.triangles()),
+    let (edges, ((lo, hi), referenced, (area_mm2, enclosed_volume_mm3), components)) = rayon::join(
+        || mesh.adjacency().edge_counts(mesh.triangles()),
         || {
             let (lo, hi) = bounds(mesh);
-            let volume = enclosed_volume(mesh, (lo + hi) / 2.0);
+            let sums = area_and_volume(mesh, (lo + hi) / 2.0);
             let components = vertex_pieces(mesh.triangles(), mesh.vertex_count()).count();
-            ((lo, hi), referenced_vertices(mesh), area(mesh), volume, components)
+            ((lo, hi), referenced_vertices(mesh), sums, components)
         },
     );
     MeshStats {
         vertices: mesh.vertex_count(),
         triangles: mesh.triangle_count(),
-        edges: uses.len(),
+        edges: edges.edges,
         area_mm2,
         enclosed_volume_mm3,
-        euler: referenced as i64 - uses.len() as i64 + mesh.triangle_count() as i64,
-        boundary_edges: uses.iter().filter(|u| u.triangles == 1).count(),
-        nonmanifold_edges: uses.iter().filter(|u| u.triangles > 2).count(),
-        misoriented_edges: uses.iter().filter(|u| u.triangles == 2 && u.forward != 1).count(),
+        euler: referenced as i64 - edges.edges as i64 + mesh.triangle_count() as i64,
+        boundary_edges: edges.boundary,
+        nonmanifold_edges: edges.nonmanifold,
+        misoriented_edges: edges.misoriented,
         components,
         bbox_min_mm: lo.to_array(),
         bbox_max_mm: hi.to_array(),
@@ -133,21 +86,19 @@ fn referenced_vertices(mesh: &SurfaceMesh) -> usize {
     used.iter().filter(|&&u| u).count()
 }
 
-/// Sums in triangle order, in one thread, so the result does not depend on the thread count.
-fn area(mesh: &SurfaceMesh) -> f64 {
-    (0..mesh.triangle_count()).map(|t| mesh.face_area_vector(t).length() / 2.0).sum()
-}
-
-/// Divergence theorem about a reference point near the mesh (which keeps the triple products small and
-/// accurate); the sign is flipped because the normals point into the enclosed lumen.
-fn enclosed_volume(mesh: &SurfaceMesh, reference: DVec3) -> f64 {
-    let signed: f64 = (0..mesh.triangle_count())
-        .map(|t| {
-            let [a, b, c] = mesh.corners(t).map(|p| p - reference);
-            a.dot(b.cross(c)) / 6.0
-        })
-        .sum();
-    -signed
+/// The surface's area and the volume it encloses, summed in triangle order in one thread (so they do not
+/// depend on the thread count), in one pass over the corners. The volume by the divergence theorem about a
+/// reference point near the mesh (which keeps the triple products small and accurate), its sign flipped
+/// because the normals point into the enclosed lumen.
+fn area_and_volume(mesh: &SurfaceMesh, reference: DVec3) -> (f64, f64) {
+    let (mut area, mut signed) = (0.0, 0.0);
+    for t in 0..mesh.triangle_count() {
+        let [a, b, c] = mesh.corners(t);
+        area += (b - a).cross(c - a).length() / 2.0;
+        let [a, b, c] = [a, b, c].map(|p| p - reference);
+        signed += a.dot(b.cross(c)) / 6.0;
+    }
+    (area, -signed)
 }
 
 /// FNV-1a, 64 bits, for hashing integer data into golden files.
@@ -184,6 +135,7 @@ pub fn summary(mesh: &SurfaceMesh) -> String {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::testing::{random_triangles, side_counts};
 
     /// A unit tetrahedron wound with normals pointing inwards, as the lumen surface is.
     fn tetra() -> SurfaceMesh {
@@ -203,29 +155,24 @@ mod tests {
         assert_eq!(s.bbox_max_mm, [1.0; 3]);
     }
 
-    /// The merged sorted key lists give what a plain count of every side gives, on a soup of random
-    /// triangles over few vertices: edges of one, two and many triangles, either way round, and sides
-    /// from a vertex to itself.
+    /// The edge counts found with the adjacency are those of every side counted by its ends and direction:
+    /// on random triangles over 60 vertices: edges of one, two and more triangles, running either way.
     #[test]
-    fn edge_uses_count_every_side_by_its_direction() {
-        let mut state = 7u64;
-        let mut vertex = || {
-            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (state >> 33) as u32 % 40
-        };
-        let triangles: Vec<[u32; 3]> = (0..3000).map(|_| [vertex(), vertex(), vertex()]).collect();
-        let mut expected = std::collections::BTreeMap::<(u32, u32), (u32, u32)>::new();
-        for t in &triangles {
-            for n in 0..3 {
-                let (a, b) = (t[n], t[(n + 1) % 3]);
-                let count = expected.entry((a.min(b), a.max(b))).or_default();
-                *count = (count.0 + 1, count.1 + u32::from(a < b));
-            }
-        }
-        let uses = edge_uses(&triangles);
-        let got: Vec<_> = uses.iter().map(|u| (u.ends, (u.triangles, u.forward))).collect();
-        assert_eq!(got, expected.into_iter().collect::<Vec<_>>());
-        assert!(uses.iter().any(|u| u.ends.0 == u.ends.1) && uses.iter().any(|u| u.triangles > 2));
+    fn edges_are_counted_by_their_triangles_and_directions() {
+        let triangles: Vec<[u32; 3]> = random_triangles(11, 60)
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0])
+            .take(900)
+            .collect();
+        let uses = side_counts(&triangles);
+        let positions: Vec<[f32; 3]> = (0..60).map(|v| [v as f32, (v * v) as f32, 1.0]).collect();
+        let mesh = SurfaceMesh::new(positions, vec![[0.0, 0.0, 1.0]; 60], triangles).unwrap();
+        let s = stats(&mesh);
+        let count = |keep: fn(&(u32, u32)) -> bool| uses.values().filter(|u| keep(u)).count();
+        assert_eq!(s.edges, uses.len());
+        assert_eq!(s.boundary_edges, count(|u| u.0 == 1));
+        assert_eq!(s.nonmanifold_edges, count(|u| u.0 > 2));
+        assert_eq!(s.misoriented_edges, count(|u| u.0 == 2 && u.1 != 1));
+        assert!(s.boundary_edges > 0 && s.nonmanifold_edges > 0 && s.misoriented_edges > 0, "{s:?}");
     }
 
     #[test]

@@ -1,6 +1,7 @@
-//! Triangle adjacency across edges, and the connected pieces it defines: computed once per mesh and
-//! shared by every stage that asks "which triangles touch" (ring bands, halves, unseen patches); and the
-//! pieces joined through shared vertices, which need no adjacency (marching cubes' specks, components).
+//! Triangle adjacency across edges, the edge counts it gives, and the connected pieces it defines: computed
+//! once per mesh and shared by every stage that asks "which triangles touch" (ring bands, halves, unseen
+//! patches); and the pieces joined through shared vertices, which need no adjacency (marching cubes'
+//! specks, components).
 
 use rayon::prelude::*;
 
@@ -17,6 +18,40 @@ pub const NO_NEIGHBOUR: u32 = u32::MAX;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Adjacency {
     across: Vec<[u32; 3]>,
+}
+
+/// The mesh's undirected edges, counted by how its triangles use them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct EdgeCounts {
+    /// Undirected edges.
+    pub(crate) edges: usize,
+    /// Edges with one triangle.
+    pub(crate) boundary: usize,
+    /// Edges with more than two triangles.
+    pub(crate) nonmanifold: usize,
+    /// Two-triangle edges whose triangles run along them the same way.
+    pub(crate) misoriented: usize,
+}
+
+impl EdgeCounts {
+    fn sum(self, other: Self) -> Self {
+        Self {
+            edges: self.edges + other.edges,
+            boundary: self.boundary + other.boundary,
+            nonmanifold: self.nonmanifold + other.nonmanifold,
+            misoriented: self.misoriented + other.misoriented,
+        }
+    }
+}
+
+/// What a triangle's side is to the triangle across it ([`Adjacency::edge_counts`]).
+enum Side {
+    /// No triangle across.
+    Boundary,
+    /// The triangle across names this side back; `same_way` when it runs along the edge as this one does.
+    Pair { other: u32, same_way: bool },
+    /// The triangle across, the edge's lowest, names another: its side `lowest` is on a non-manifold edge.
+    Extra { lowest: (u32, usize) },
 }
 
 impl Adjacency {
@@ -42,6 +77,75 @@ impl Adjacency {
             })
             .collect();
         Self { across }
+    }
+
+    /// The mesh's edges (those of `triangles`, this adjacency's mesh's), counted by how its triangles use
+    /// them, from the neighbours alone. A side whose neighbour names it back pairs with it; on an edge of
+    /// three or more triangles the two lowest pair, and every other side names the lowest but is not
+    /// named back (an extra). So each edge is counted once: at a side without a neighbour (a boundary),
+    /// or at the lower side of a pair; the edges with extras are the non-manifold ones, and a pair on any
+    /// other edge is misoriented when both run along it the same way.
+    pub(crate) fn edge_counts(&self, triangles: &[[u32; 3]]) -> EdgeCounts {
+        let sides = (0..triangles.len()).into_par_iter().flat_map_iter(|t| (0..3).map(move |e| (t, e)));
+        let (counts, mut nonmanifold) = sides
+            .fold(
+                || (EdgeCounts::default(), Vec::new()),
+                |(mut counts, mut extras), (t, e)| {
+                    match self.pair_of(triangles, t, e) {
+                        Side::Boundary => {
+                            counts.edges += 1;
+                            counts.boundary += 1;
+                        }
+                        Side::Pair { other, same_way } => {
+                            if t < other as usize {
+                                counts.edges += 1;
+                                counts.misoriented += usize::from(same_way);
+                            }
+                        }
+                        Side::Extra { lowest } => extras.push(lowest),
+                    }
+                    (counts, extras)
+                },
+            )
+            .reduce(
+                || (EdgeCounts::default(), Vec::new()),
+                |(a, mut extras), (b, more)| {
+                    extras.extend(more);
+                    (a.sum(b), extras)
+                },
+            );
+        nonmanifold.sort_unstable();
+        nonmanifold.dedup();
+        // A non-manifold edge's pair was counted as misoriented when it runs the same way: only
+        // two-triangle edges can be.
+        let misoriented_pairs = (nonmanifold.iter())
+            .filter(|&&(t, e)| {
+                matches!(self.pair_of(triangles, t as usize, e), Side::Pair { same_way: true, .. })
+            })
+            .count();
+        EdgeCounts {
+            nonmanifold: nonmanifold.len(),
+            misoriented: counts.misoriented - misoriented_pairs,
+            ..counts
+        }
+    }
+
+    /// What side `e` of triangle `t` is to its neighbour across it.
+    fn pair_of(&self, triangles: &[[u32; 3]], t: usize, e: usize) -> Side {
+        let other = self.across[t][e];
+        if other == NO_NEIGHBOUR {
+            return Side::Boundary;
+        }
+        let (a, b) = (triangles[t][e], triangles[t][(e + 1) % 3]);
+        let o = triangles[other as usize];
+        // The neighbour holds both ends: its side between them starts at one of them.
+        let back = (0..3).find(|&n| (o[n] == a || o[n] == b) && (o[(n + 1) % 3] == a || o[(n + 1) % 3] == b));
+        let back = back.expect("a neighbour shares the side's edge");
+        if self.across[other as usize][back] == t as u32 {
+            Side::Pair { other, same_way: o[back] == a }
+        } else {
+            Side::Extra { lowest: (other, back) }
+        }
     }
 
     /// The triangles across the edges of triangle `t` ([`NO_NEIGHBOUR`] for a boundary edge).

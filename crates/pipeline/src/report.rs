@@ -314,21 +314,19 @@ pub struct MeshReport {
     pub dropped_pieces: DroppedPieces,
     /// Extraction time, s (the figures above are computed afterwards, outside it).
     pub seconds: f64,
-    /// Time to find the triangle adjacency that the rings, the halves and the unseen patches share, s:
-    /// found beside the figures above, outside `seconds` (marching cubes itself does not need it).
-    pub adjacency_seconds: f64,
+    /// Time to work out the figures above and the triangle adjacency they count the edges from (which the
+    /// rings, the halves and the unseen patches then share), s: outside `seconds` (marching cubes itself
+    /// needs neither).
+    pub figures_seconds: f64,
     /// Whether the surface came from the cache (`seconds` is then the time to load it).
     pub cached: bool,
 }
 
 impl MeshReport {
-    /// The figures, and the mesh's adjacency found beside them: the figures' sums are serial, so the
-    /// other core would otherwise idle, and the first stage to need the adjacency would wait for it.
+    /// The figures, which find the mesh's adjacency on the way (their serial sums beside it): the first
+    /// stage to need the adjacency then has it.
     pub(crate) fn new(extraction: &Extraction, seconds: f64, cached: bool) -> Self {
-        let (s, (_, adjacency_seconds)) = rayon::join(
-            || flyover_mesh::stats(&extraction.mesh),
-            || crate::timed(|| extraction.mesh.adjacency()),
-        );
+        let (s, figures_seconds) = crate::timed(|| flyover_mesh::stats(&extraction.mesh));
         Self {
             vertices: s.vertices,
             triangles: s.triangles,
@@ -339,7 +337,7 @@ impl MeshReport {
             components: s.components,
             dropped_pieces: extraction.dropped,
             seconds,
-            adjacency_seconds,
+            figures_seconds,
             cached,
         }
     }
