@@ -48,8 +48,8 @@
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, Read, Write};
 use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use flate2::Compression;
 use flate2::bufread::MultiGzDecoder;
@@ -301,13 +301,17 @@ pub fn read_nifti<T: Voxel>(path: &Path) -> Result<Volume<T>, NiftiError> {
 
 /// Reads a `.nii` or `.nii.gz` file into voxels of type `T`, under the given limits.
 ///
-/// The file is streamed (not read whole first), through the same code as [`read_nifti_from`].
+/// The file is streamed (not read whole first), through the same code as [`read_nifti_from`]. A blocked
+/// `.nii.gz` that turns out not to be as we write it is read again from its start by the streaming reader:
+/// only a regular file, which can be opened twice, takes the parallel path.
 pub fn read_nifti_with<T: Voxel>(path: &Path, limits: &ReadLimits) -> Result<Volume<T>, NiftiError> {
     let name = path.display().to_string();
     let io_error = |source| NiftiError::Io { name: name.clone(), source };
-    let file = File::open(path).map_err(io_error)?;
-    let length = file.metadata().map_err(io_error)?.len();
-    read_source(BufReader::with_capacity(CHUNK_BYTES, file), length, &name, limits)
+    let open = || File::open(path).map(|file| BufReader::with_capacity(CHUNK_BYTES, file));
+    let reader = open().map_err(io_error)?;
+    let metadata = reader.get_ref().metadata().map_err(io_error)?;
+    let reopen: Option<&dyn Fn() -> io::Result<_>> = metadata.is_file().then_some(&open);
+    read_source(reader, reopen, metadata.len(), &name, limits)
 }
 
 /// Reads NIfTI bytes held in memory (gzipped or not); `name` labels errors. Fuzz-friendly: any input
@@ -317,7 +321,7 @@ pub fn read_nifti_from<T: Voxel>(
     name: &str,
     limits: &ReadLimits,
 ) -> Result<Volume<T>, NiftiError> {
-    read_source(bytes, bytes.len() as u64, name, limits)
+    read_source(bytes, Some(&|| Ok(bytes)), bytes.len() as u64, name, limits)
 }
 
 /// Writes `vol` to `path` atomically, gzipped when the path ends in `.gz`.
@@ -354,26 +358,24 @@ pub fn write_nifti_to<T: Voxel>(vol: &Volume<T>, mut out: impl Write) -> Result<
 
 /// Sniffs gzip by its magic bytes, then reads either the decompressed or the plain stream. A file that
 /// starts as blocked gzip (as we write it, see [`crate::gzip`]) is read member by member, each inflated
-/// in parallel as it arrives ([`read_overlapped`]).
-fn read_source<T: Voxel>(
-    mut reader: impl BufRead + Send,
+/// in parallel as it arrives ([`read_overlapped`]), when the source can be read again from its start
+/// (`reopen`) should it turn out otherwise: reading on would need every byte read so far kept.
+fn read_source<T: Voxel, R: BufRead + Send>(
+    mut reader: R,
+    reopen: Option<&dyn Fn() -> io::Result<R>>,
     plain_length: u64,
     name: &str,
     limits: &ReadLimits,
 ) -> Result<Volume<T>, NiftiError> {
     let io_error = |source| NiftiError::Io { name: name.to_owned(), source };
     let head = reader.fill_buf().map_err(io_error)?;
-    if gzip::starts_blocked(head) {
-        let bytes = match read_overlapped(&mut reader, plain_length, name, limits).map_err(io_error)? {
-            Ok(volume) => return Ok(volume),
-            Err(bytes) => bytes,
-        };
-        // Not as we write it, or faulty: read as any gzip file, which names the fault.
-        return read_stream(
-            Input { reader: MultiGzDecoder::new(&bytes[..]), name, compressed: true },
-            None,
-            limits,
-        );
+    if let Some(reopen) = reopen.filter(|_| gzip::starts_blocked(head)) {
+        if let Some(volume) = read_overlapped(&mut reader, plain_length, name, limits).map_err(io_error)? {
+            return Ok(volume);
+        }
+        // Not as we write it, or faulty: read again as any gzip file, which names the fault.
+        let reader = MultiGzDecoder::new(reopen().map_err(io_error)?);
+        return read_stream(Input { reader, name, compressed: true }, None, limits);
     }
     if head.starts_with(&GZIP_MAGIC) {
         read_stream(Input { reader: MultiGzDecoder::new(reader), name, compressed: true }, None, limits)
@@ -395,36 +397,42 @@ fn blocked_header(first: &gzip::Member<'_>, name: &str, limits: &ReadLimits) -> 
 
 /// Reads a blocked gzip file (`length` bytes, as its source states) member by member, each data member
 /// inflated and converted on another core as soon as it has arrived, while the reading goes on, so
-/// that no core waits for the last byte (reading 160 MB takes about 0.08 s). It takes a file laid out
-/// as we write it: the first member holding the header up to `vox_offset`, each after it whole voxels,
-/// together exactly the voxels the header describes, every member inflating to its stated length and
-/// CRC. Any other file, as it finds out along the way, gives back its bytes instead, every one of them
-/// in order, for the caller to read as any gzip file: the streaming reader reads it or names the fault.
+/// that no core waits for the last byte (reading 160 MB takes about 0.08 s); with a member waiting for
+/// each core, the reading thread inflates the next one itself, so a few members' buffers serve the whole
+/// file. It takes a file laid out as we write it: the first member holding the header up to `vox_offset`,
+/// each after it whole voxels, together exactly the voxels the header describes, every member inflating
+/// to its stated length and CRC. Any other file, as it finds out along the way, is left (`None`) for the
+/// caller to read again as any gzip file: the streaming reader reads it or names the fault.
 fn read_overlapped<T: Voxel>(
     reader: &mut (impl Read + Send),
     length: u64,
     name: &str,
     limits: &ReadLimits,
-) -> io::Result<Result<Volume<T>, Vec<u8>>> {
-    let mut arrivals = Arrivals { reader, left: length, pieces: Vec::new() };
-    let Arrival::Member(first) = arrivals.next()? else { return arrivals.rest().map(Err) };
+) -> io::Result<Option<Volume<T>>> {
+    let mut arrivals = Arrivals { reader, left: length };
+    let Arrival::Member(first) = arrivals.next(Vec::new())? else { return Ok(None) };
     let Some((header, geometry)) = gzip::members(&first).and_then(|m| blocked_header(&m[0], name, limits))
     else {
-        return arrivals.rest().map(Err);
+        return Ok(None);
     };
     // Members can state at most this much (see `gzip::members`), so a header that claims more than the
     // bytes still to come can hold costs no allocation.
     let can_hold = arrivals.left.saturating_mul(gzip::MAX_DEFLATE_RATIO as u64);
     if header.data_bytes() > can_hold {
-        return arrivals.rest().map(Err);
+        return Ok(None);
     }
     let size = header.datatype.bytes();
     let mut voxels = vec![T::from_f64(0.0); header.voxel_count];
     let faulty = AtomicBool::new(false);
+    let pending = AtomicUsize::new(0);
+    // Members' buffers, back from their inflating: the next members are read into them, so their pages
+    // are touched once (a fresh page costs about 1.5 µs here, and 159 MB of fresh buffers 0.06 CPU-s).
+    let spare = Mutex::new(Vec::new());
     let read_whole = rayon::scope(|scope| -> io::Result<bool> {
         let mut unfilled = &mut voxels[..];
         loop {
-            let bytes = match arrivals.next()? {
+            let buffer = spare.lock().map_or_else(|_| Vec::new(), |mut s| s.pop().unwrap_or_default());
+            let bytes = match arrivals.next(buffer)? {
                 Arrival::Member(bytes) => bytes,
                 Arrival::End => return Ok(unfilled.is_empty()),
                 Arrival::Other => return Ok(false),
@@ -437,18 +445,33 @@ fn read_overlapped<T: Voxel>(
             }
             let (part, after) = std::mem::take(&mut unfilled).split_at_mut(n / size);
             unfilled = after;
-            let (header, faulty) = (&header, &faulty);
-            scope.spawn(move |_| {
+            let (header, faulty, spare) = (&header, &faulty, &spare);
+            let inflate = move || {
                 if inflate_into(&bytes, header, part).is_none() {
                     faulty.store(true, Ordering::Relaxed);
                 }
-            });
+                if let Ok(mut spare) = spare.lock() {
+                    spare.push(bytes);
+                }
+            };
+            // Reading runs far ahead of inflating: with enough members waiting for the other cores,
+            // this one inflates the next itself instead of reading on into fresh buffers.
+            if pending.load(Ordering::Acquire) < rayon::current_num_threads() {
+                pending.fetch_add(1, Ordering::AcqRel);
+                let pending = &pending;
+                scope.spawn(move |_| {
+                    inflate();
+                    pending.fetch_sub(1, Ordering::AcqRel);
+                });
+            } else {
+                inflate();
+            }
         }
     })?;
     if !read_whole || faulty.into_inner() {
-        return arrivals.rest().map(Err);
+        return Ok(None);
     }
-    Ok(Ok(Volume::from_vec(header.dims, voxels, geometry).expect("the members hold exactly dims voxels")))
+    Ok(Some(Volume::from_vec(header.dims, voxels, geometry).expect("the members hold exactly dims voxels")))
 }
 
 /// Inflates the one blocked member `bytes` holds and converts its voxels into `part`, in this thread's
@@ -471,13 +494,12 @@ struct Arrivals<'r, R> {
     reader: &'r mut R,
     /// Bytes its source says are still to come: no member may state it is longer.
     left: u64,
-    pieces: Vec<Arc<Vec<u8>>>,
 }
 
 /// What comes next in a file read by [`Arrivals`].
 enum Arrival {
     /// A whole member, as far as its header's length says (its contents unchecked).
-    Member(Arc<Vec<u8>>),
+    Member(Vec<u8>),
     /// The end of the file, right after the last member.
     End,
     /// Bytes that are not the start of a blocked member, or a member cut short.
@@ -485,33 +507,22 @@ enum Arrival {
 }
 
 impl<R: Read> Arrivals<'_, R> {
-    fn next(&mut self) -> io::Result<Arrival> {
+    /// The next arrival; a member is read into `buffer` (cleared first).
+    fn next(&mut self, buffer: Vec<u8>) -> io::Result<Arrival> {
         let mut head = [0u8; gzip::HEADER_BYTES];
         let found = read_up_to(self.reader, &mut head)?;
         if found == 0 {
             return Ok(Arrival::End);
         }
         let length = gzip::stated_length(&head[..found]).filter(|&l| l as u64 <= self.left);
-        let mut bytes = head[..found].to_vec();
-        let Some(length) = length else {
-            self.pieces.push(Arc::new(bytes));
-            return Ok(Arrival::Other);
-        };
-        bytes.reserve_exact(length - found);
+        let Some(length) = length else { return Ok(Arrival::Other) };
+        let mut bytes = buffer;
+        bytes.clear();
+        bytes.reserve_exact(length);
+        bytes.extend_from_slice(&head[..found]);
         self.reader.take((length - found) as u64).read_to_end(&mut bytes)?;
         self.left -= bytes.len() as u64;
-        let whole = bytes.len() == length;
-        let bytes = Arc::new(bytes);
-        self.pieces.push(Arc::clone(&bytes));
-        Ok(if whole { Arrival::Member(bytes) } else { Arrival::Other })
-    }
-
-    /// Every byte of the file: what has arrived, then the rest of it.
-    fn rest(self) -> io::Result<Vec<u8>> {
-        let mut bytes = Vec::with_capacity(usize::try_from(self.left).unwrap_or(0));
-        self.pieces.iter().for_each(|p| bytes.extend_from_slice(p));
-        self.reader.read_to_end(&mut bytes)?;
-        Ok(bytes)
+        Ok(if bytes.len() == length { Arrival::Member(bytes) } else { Arrival::Other })
     }
 }
 
@@ -1009,30 +1020,23 @@ mod tests {
         assert_eq!(overlapped::<i16>(Dribble(&bytes), bytes.len()).expect("taken"), parallel);
     }
 
-    /// [`read_overlapped`] on `bytes` from `reader`, `length` the length its source states: the volume,
-    /// or the bytes it gave back, checked to be all of the file's.
-    fn overlapped<T: Voxel>(mut reader: impl Read + Send, length: usize) -> Option<Volume<T>> {
-        let mut copy = Vec::new();
-        let limits = ReadLimits::default();
-        let read = read_overlapped::<T>(&mut TeeReader(&mut reader, &mut copy), length as u64, "t", &limits);
-        match read.unwrap() {
-            Ok(volume) => Some(volume),
-            Err(given_back) => {
-                assert_eq!(given_back, copy, "every byte given back, in order");
-                None
-            }
-        }
+    /// On one thread the first data member waits for a core that is busy reading, so the reading thread
+    /// inflates every member after it itself, reading each into the buffer the one before came back in.
+    #[test]
+    fn a_reader_ahead_of_every_core_inflates_the_next_member_itself() {
+        let geometry = Geometry::axis_aligned(DVec3::ZERO, DVec3::ONE).unwrap();
+        let vol = Volume::from_fn([128, 64, 700], geometry, |[i, j, k]| (i * 13 + j * 5 + k) as i16).unwrap();
+        let bytes = blocked(&vol, WRITTEN_VOX_OFFSET);
+        assert_eq!(gzip::members(&bytes).unwrap().len(), 4, "the header and three data members");
+        let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let read = one_thread.install(|| overlapped::<i16>(&bytes[..], bytes.len())).expect("taken");
+        assert_eq!(read.as_slice(), vol.as_slice());
     }
 
-    /// Copies what it reads into a buffer: the file as a reader saw it.
-    struct TeeReader<'a, R>(&'a mut R, &'a mut Vec<u8>);
-
-    impl<R: Read> Read for TeeReader<'_, R> {
-        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-            let n = self.0.read(buf)?;
-            self.1.extend_from_slice(&buf[..n]);
-            Ok(n)
-        }
+    /// [`read_overlapped`] on `bytes` from `reader`, `length` the length its source states: the volume,
+    /// or `None` when it leaves the file to the streaming reader.
+    fn overlapped<T: Voxel>(mut reader: impl Read + Send, length: usize) -> Option<Volume<T>> {
+        read_overlapped::<T>(&mut reader, length as u64, "t", &ReadLimits::default()).unwrap()
     }
 
     /// Hands out at most 7 bytes a read, as a slow pipe might.
@@ -1081,7 +1085,7 @@ mod tests {
         let huge = writer.finish().unwrap();
         let no_limit = ReadLimits { max_voxels: u64::MAX };
         let read = read_overlapped::<i16>(&mut &huge[..], huge.len() as u64, "t", &no_limit).unwrap();
-        assert_eq!(read.unwrap_err(), huge);
+        assert!(read.is_none());
         let read = read_nifti_from::<i16>(&huge, "t", &no_limit);
         assert!(matches!(read, Err(NiftiError::TruncatedData { .. })), "{read:?}");
 
@@ -1093,6 +1097,27 @@ mod tests {
             read_nifti_from::<i16>(&corrupt, "t", &limits),
             Err(NiftiError::CorruptGzip { .. })
         ));
+    }
+
+    /// A blocked file on disk that the parallel path leaves is read again from its start: the streaming
+    /// reader reads it, or names the fault and the file.
+    #[test]
+    fn files_left_by_the_parallel_path_are_read_again_from_disk() {
+        let vol = volume();
+        let path =
+            |what: &str| std::env::temp_dir().join(format!("flyover-{what}-{}.nii.gz", std::process::id()));
+        let (misaligned, mut corrupt) = (blocked(&vol, 1001), blocked(&vol, WRITTEN_VOX_OFFSET));
+        let at = corrupt.len() - 100;
+        corrupt[at] ^= 0x5a;
+        let (misaligned_path, corrupt_path) = (path("misaligned"), path("corrupt"));
+        std::fs::write(&misaligned_path, &misaligned).unwrap();
+        std::fs::write(&corrupt_path, &corrupt).unwrap();
+        let (read, failed) = (read_nifti::<i16>(&misaligned_path), read_nifti::<i16>(&corrupt_path));
+        std::fs::remove_file(&misaligned_path).unwrap();
+        std::fs::remove_file(&corrupt_path).unwrap();
+        assert_eq!(read.unwrap().as_slice(), vol.as_slice());
+        let Err(NiftiError::CorruptGzip { name, .. }) = failed else { panic!("{failed:?}") };
+        assert_eq!(name, corrupt_path.display().to_string());
     }
 
     /// A blocked file with any one byte changed, or cut at any length, reads or fails with an error; the
