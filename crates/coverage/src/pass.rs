@@ -64,14 +64,17 @@ impl<'a> Pass<'a> {
     }
 }
 
-/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample and
-/// its unit normal, and per cluster of the sample grid the cone of its samples' normals.
+/// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample, the
+/// pass triangles' unit normals, and per cluster of the sample grid the cone of its samples' normals.
 #[derive(Clone, Debug)]
 pub(crate) struct PassIndex {
     /// Per whole-surface sample, in the order of the sample grid (a scan reads them in sequence): the
-    /// pass triangle holding it, or [`NOT_IN_PASS`]; and that triangle's unit normal.
+    /// pass triangle holding it, or [`NOT_IN_PASS`].
     owner: Vec<u32>,
-    normals: Vec<DVec3>,
+    /// Per pass triangle, its unit normal (zero for a degenerate one): kept per triangle rather than per
+    /// sample, which for a half is a third of the memory (its triangles, against every sample of the
+    /// whole surface).
+    unit: Vec<DVec3>,
     /// Per cluster of the surface's sample grid, the normals of its samples in the pass (those of
     /// degenerate triangles, zero, left out); `None` when it has none.
     cones: Vec<Option<NormalCone>>,
@@ -141,20 +144,16 @@ impl PassIndex {
             .collect();
         // Both in the grid's order from here on.
         let owner: Vec<u32> = grid.ids().par_iter().map(|&s| owner[s as usize]).collect();
-        let normals: Vec<DVec3> = owner
-            .par_iter()
-            .map(|&t| if t == NOT_IN_PASS { DVec3::ZERO } else { unit[t as usize] })
-            .collect();
         let cones = (0..grid.cluster_count())
             .into_par_iter()
             .map(|k| {
                 let cluster = grid.cluster(k);
                 let at = cluster.first..cluster.first + cluster.ids.len();
-                let of_pass = at.filter(|&g| owner[g] != NOT_IN_PASS).map(|g| normals[g]);
+                let of_pass = at.filter(|&g| owner[g] != NOT_IN_PASS).map(|g| unit[owner[g] as usize]);
                 NormalCone::around(of_pass.filter(|n| *n != DVec3::ZERO))
             })
             .collect();
-        Self { owner, normals, cones }
+        Self { owner, unit, cones }
     }
 
     /// The cone of the normals of cluster `k`'s samples in the pass (degenerate triangles' left out), or
@@ -169,10 +168,10 @@ impl PassIndex {
         self.owner[g]
     }
 
-    /// Unit normal (into the lumen) of the pass triangle holding the sample at position `g` of the sample
-    /// grid's order; zero for a degenerate triangle or a sample not in the pass.
-    pub(crate) fn normal_at(&self, g: usize) -> DVec3 {
-        self.normals[g]
+    /// Unit normal (into the lumen) of pass triangle `t` (one that [`PassIndex::owner_at`] gives); zero
+    /// for a degenerate triangle.
+    pub(crate) fn normal_of(&self, t: u32) -> DVec3 {
+        self.unit[t as usize]
     }
 }
 

@@ -137,7 +137,7 @@ impl Resolved {
 
     /// The unit normal of its pass triangle.
     pub(crate) fn normal(&self, index: &PassIndex) -> DVec3 {
-        index.normal_at(self.at as usize)
+        index.normal_of(self.triangle)
     }
 }
 
@@ -215,7 +215,7 @@ fn scan_cell(
                 continue;
             }
             unseen = true;
-            if let Some(pixel) = camera.resolve(p, || index.normal_at(g)) {
+            if let Some(pixel) = camera.resolve(p, || index.normal_of(t)) {
                 candidate(Resolved { sample: s, at: g as u32, triangle: t, pixel });
             }
         }
@@ -306,7 +306,7 @@ mod tests {
                     let p = samples.position(sample);
                     let at = g as u32;
                     (triangle != NOT_IN_PASS)
-                        .then(|| camera.resolve(p, || index.normal_at(g)))?
+                        .then(|| camera.resolve(p, || index.normal_of(triangle)))?
                         .map(|pixel| Resolved { sample, at, triangle, pixel })
                 })
                 .collect();
