@@ -109,43 +109,47 @@ pub(crate) fn measure(
 ) -> Result<CoverageOutcome, PipelineError> {
     let started = Instant::now();
     let side = params.view_side;
-    // The 90° repeat's split, cameras and scenes are made beside the surface, before the navigations:
-    // its two scenes are built one after the other in the buffers of the pipeline's halves, already in
-    // memory, while the surface (bound by first touches of its own fresh memory) takes the other core.
-    let turned_halves = OnceLock::new();
-    let (surface, turned) = rayon::join(
-        // The rings have each triangle's centerline point already: the surface takes its arc from it.
-        || {
-            let points = inputs.rings.points();
-            Surface::with_triangle_points(inputs.mesh, inputs.centerline, points, &params.coverage)
-        },
-        || turned(inputs, &turned_halves),
-    );
-    let (surface, turned) = (surface?, turned?);
     let whole = &inputs.scenes.whole;
     let through_views =
         [&inputs.fly_through[0], &inputs.fly_through[1]].map(|path| views_of(path.frames(), side, side));
     let [ante_views, retro_views] = through_views;
     let (ante_views, retro_views) = (ante_views?, retro_views?);
-    let through = |views: &[View]| measure_coverage(&surface, &[Pass::whole(whole, views)], Method::IdBuffer);
     // The methods' cross-check compares them on some of the antegrade views. The ID-buffer side of it
     // is measured first, as the antegrade fly-through's first views; the others extend it.
     let (checked_views, other_views) = every_nth(&ante_views, params.agreement_stride);
-    let antegrade = || {
-        let checked = through(&checked_views)?;
-        let all = checked.extended(&[Pass::whole(whole, &other_views)])?;
-        Ok::<_, flyover_coverage::CoverageError>((checked, all))
-    };
-    // All navigations at once: each one's views run in parallel, but its last views would leave a core
-    // idle if they ran in turn.
-    let ((antegrade, retrograde), flyovers) = rayon::join(
-        || rayon::join(antegrade, || through(&retro_views)),
-        || both_fly_overs(inputs, &surface, &turned, side),
+    // The 90° repeat's split, cameras and scenes are made beside the surface and every navigation that
+    // needs neither of them: its two scenes are built one after the other (serial builds, on one core) in
+    // the buffers of the pipeline's halves, already in memory, while the surface and the navigations take
+    // the other core, and both once the scenes are built. All navigations at once: each one's views run
+    // in parallel, but its last views would leave a core idle if they ran in turn.
+    let (turned_halves, surface) = (OnceLock::new(), OnceLock::new());
+    let (turned, measured) = rayon::join(
+        || turned(inputs, &turned_halves),
+        || {
+            // The rings have each triangle's centerline point already: the surface takes its arc from it.
+            let points = inputs.rings.points();
+            let prepared =
+                Surface::with_triangle_points(inputs.mesh, inputs.centerline, points, &params.coverage)?;
+            let surface = surface.get_or_init(|| prepared);
+            let through =
+                |views: &[View]| measure_coverage(surface, &[Pass::whole(whole, views)], Method::IdBuffer);
+            let antegrade = || {
+                let checked = through(&checked_views)?;
+                let all = checked.extended(&[Pass::whole(whole, &other_views)])?;
+                Ok::<_, flyover_coverage::CoverageError>((checked, all))
+            };
+            let ((antegrade, retrograde), flyover) = rayon::join(
+                || rayon::join(antegrade, || through(&retro_views)),
+                || fly_over(inputs, surface, side),
+            );
+            Ok::<_, PipelineError>((surface, antegrade?, retrograde?, flyover?))
+        },
     );
-    let ((checked, antegrade), retrograde) = (antegrade?, retrograde?);
-    let (flyover, flyover_union) = flyovers?;
+    let (turned, (surface, (checked, antegrade), retrograde, flyover)) = (turned?, measured?);
+    // The repeat on top of the fly-over, once both are there: its views run in parallel.
+    let flyover_union = turned_on_top(&flyover, &turned, side)?;
     let cross_check = Instant::now();
-    let by_rays = measure_coverage(&surface, &[Pass::whole(whole, &checked_views)], Method::Rays)?;
+    let by_rays = measure_coverage(surface, &[Pass::whole(whole, &checked_views)], Method::Rays)?;
     let methods_agree_pp = agreement_pp(&checked, &by_rays)?;
     let cross_check_seconds = cross_check.elapsed().as_secs_f64();
     let polyps: Vec<PolypSpec> = inputs.truth.map_or_else(Vec::new, |t| {
@@ -204,20 +208,26 @@ pub(crate) fn measure(
     })
 }
 
-/// The fly-over at the pipeline's split, and what it and its repeat with the split `turned` by 90° saw
-/// together. The repeat is measured on top of the first fly-over, so its views skip what that one saw
-/// (some 99 % of the surface) and cost only the rest; the union is exactly that of the two measured apart.
-fn both_fly_overs<'s>(
+/// The fly-over at the pipeline's split.
+fn fly_over<'s>(
     inputs: &CoverageInputs<'_>,
     surface: &'s Surface<'s>,
+    side: u32,
+) -> Result<Coverage<'s>, PipelineError> {
+    let passes = FlyOverPasses::new(inputs.halves, &inputs.scenes.halves, inputs.fly_over, side)?;
+    Ok(measure_coverage(surface, &passes.passes(), Method::IdBuffer)?)
+}
+
+/// What the fly-over and its repeat with the split `turned` by 90° saw together. The repeat is measured
+/// on top of the first fly-over, so its views skip what that one saw (some 99 % of the surface) and cost
+/// only the rest; the union is exactly that of the two measured apart.
+fn turned_on_top<'s>(
+    flyover: &Coverage<'s>,
     turned: &Turned<'_>,
     side: u32,
-) -> Result<(Coverage<'s>, Coverage<'s>), PipelineError> {
-    let passes = FlyOverPasses::new(inputs.halves, &inputs.scenes.halves, inputs.fly_over, side)?;
-    let flyover = measure_coverage(surface, &passes.passes(), Method::IdBuffer)?;
+) -> Result<Coverage<'s>, PipelineError> {
     let turned_passes = FlyOverPasses::new(turned.halves, &turned.scenes, &turned.cameras, side)?;
-    let both = flyover.extended(&turned_passes.passes())?;
-    Ok((flyover, both))
+    Ok(flyover.extended(&turned_passes.passes())?)
 }
 
 /// The fly-over again with the split turned by 90°: its halves, its cameras and the halves' scenes.
