@@ -40,8 +40,8 @@ pub struct MeshStats {
 
 /// Computes the figures. The edges are counted from the mesh's [`Adjacency`](crate::Adjacency) (found
 /// here on first use, in parallel, and kept with the mesh for the stages after): no list of all edges is
-/// sorted, which took twice as long as finding the adjacency. The serial sums run beside it (they add up
-/// in triangle order, so they do not depend on the thread count).
+/// sorted, which took three times as long as finding the adjacency. The serial sums run beside it (they
+/// add up in triangle order, so they do not depend on the thread count).
 pub fn stats(mesh: &SurfaceMesh) -> MeshStats {
     let (edges, ((lo, hi), referenced, (area_mm2, enclosed_volume_mm3), components)) = rayon::join(
         || mesh.adjacency().edge_counts(mesh.triangles()),
@@ -87,15 +87,14 @@ fn referenced_vertices(mesh: &SurfaceMesh) -> usize {
 }
 
 /// The surface's area and the volume it encloses, summed in triangle order in one thread (so they do not
-/// depend on the thread count), in one pass over the corners. The volume by the divergence theorem about a
-/// reference point near the mesh (which keeps the triple products small and accurate), its sign flipped
-/// because the normals point into the enclosed lumen.
+/// depend on the thread count), in one loop over the triangles. The volume by the divergence theorem
+/// about a reference point near the mesh (which keeps the triple products small and accurate), its sign
+/// flipped because the normals point into the enclosed lumen.
 fn area_and_volume(mesh: &SurfaceMesh, reference: DVec3) -> (f64, f64) {
     let (mut area, mut signed) = (0.0, 0.0);
     for t in 0..mesh.triangle_count() {
-        let [a, b, c] = mesh.corners(t);
-        area += (b - a).cross(c - a).length() / 2.0;
-        let [a, b, c] = [a, b, c].map(|p| p - reference);
+        area += mesh.face_area_vector(t).length() / 2.0;
+        let [a, b, c] = mesh.corners(t).map(|p| p - reference);
         signed += a.dot(b.cross(c)) / 6.0;
     }
     (area, -signed)
