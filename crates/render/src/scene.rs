@@ -119,7 +119,15 @@ impl SceneBuilder {
         self.build_bvh2();
         let bvh = collapse(&self.bvh2, BvhBuildParams::very_fast_build().max_prims_per_leaf.clamp(1, 3));
         let mesh_ids = bvh.primitive_indices.clone();
-        let kernel = mesh_ids.iter().map(|&id| kernel_of(id as usize)).collect();
+        // From the builder's copy of the corners, one 36-byte read a triangle in the tree's order, rather
+        // than a corner index and three positions gathered from the mesh: the same `f32`s.
+        let kernel = mesh_ids
+            .iter()
+            .map(|&id| {
+                let Triangle { v0, v1, v2 } = self.triangles[id as usize];
+                KernelTriangle::new(v0.to_array(), v1.to_array(), v2.to_array())
+            })
+            .collect();
         Ok(Scene { mesh, bvh, kernel, mesh_ids, walk: OnceLock::new() })
     }
 
