@@ -2,7 +2,7 @@
 //! buffers and measured on one prepared surface, the fly-over repeated with the split turned by 90°, the
 //! two methods checked against each other, and what the outputs need kept (colours, arc profiles). The
 //! scenes (BVHs) of the whole surface and the halves are built once for both stages and timed in
-//! `stages.render.bvh_seconds`; those of the 90° halves are built, and timed, here.
+//! `stages.render.bvh_seconds`; those of the 90° halves are made from the whole surface's, and timed, here.
 
 use std::sync::OnceLock;
 use std::time::Instant;
@@ -15,7 +15,7 @@ use flyover_coverage::{
 };
 use flyover_mesh::SurfaceMesh;
 use flyover_phantom::GroundTruth;
-use flyover_render::{Scene, View, views_of};
+use flyover_render::{Scene, SceneBuilder, View, views_of};
 use flyover_rings::Rings;
 use flyover_split::{Halves, SplitParams};
 use rayon::prelude::*;
@@ -118,10 +118,9 @@ pub(crate) fn measure(
     // is measured first, as the antegrade fly-through's first views; the others extend it.
     let (checked_views, other_views) = every_nth(&ante_views, params.agreement_stride);
     // The 90° repeat's split, cameras and scenes are made beside the surface and every navigation that
-    // needs neither of them: its two scenes are built one after the other (serial builds, on one core) in
-    // the buffers of the pipeline's halves, already in memory, while the surface and the navigations take
-    // the other core, and both once the scenes are built. All navigations at once: each one's views run
-    // in parallel, but its last views would leave a core idle if they ran in turn.
+    // needs neither of them, on one core while the surface and the navigations take the other, and both
+    // once the scenes are made. All navigations at once: each one's views run in parallel, but its last
+    // views would leave a core idle if they ran in turn.
     let (turned_halves, surface) = (OnceLock::new(), OnceLock::new());
     let (turned, measured) = rayon::join(
         || turned(inputs, &turned_halves),
@@ -238,8 +237,10 @@ struct Turned<'h> {
 }
 
 /// Splits the surface with the split turned by 90° (into `halves`, which keeps the halves for the scenes
-/// to cast against), places the fly-over's cameras on them and builds their scenes, in turn, with the
-/// builder of the pipeline's halves: its buffers, already in memory, serve again.
+/// to cast against), places the fly-over's cameras on them and makes their scenes on the whole surface's
+/// tree ([`SceneBuilder::build_part`]): the repeat casts only the few pixels where the first fly-over left
+/// something unseen (some 12 k of them on the clinical phantom), too few to pay for trees of their own.
+/// On the clinical phantom both scenes took 0.136–0.150 s instead of 0.278–0.300 s for two builds.
 fn turned<'h>(
     inputs: &CoverageInputs<'_>,
     halves: &'h OnceLock<Halves>,
@@ -248,9 +249,12 @@ fn turned<'h>(
     let split = flyover_split::split(inputs.mesh, inputs.centerline, inputs.rings, &split)?;
     let halves = halves.get_or_init(|| split);
     let cameras = flyover_camera::fly_over(inputs.centerline, halves, inputs.rings, inputs.fly_over_params)?;
-    let mut builder = inputs.scenes.take_builder();
-    let [h1, h2] = halves.halves();
-    let scenes = [builder.build(h1.mesh())?, builder.build(h2.mesh())?];
+    let (mut builder, [h1, h2]) = (SceneBuilder::new(), halves.halves());
+    let whole = &inputs.scenes.whole;
+    let scenes = [
+        builder.build_part(whole, h1.mesh(), h1.source_triangles())?,
+        builder.build_part(whole, h2.mesh(), h2.source_triangles())?,
+    ];
     Ok(Turned { halves, cameras, scenes })
 }
 

@@ -766,18 +766,6 @@ pub(crate) struct Scenes<'m> {
     halves: [Scene<'m>; 2],
     /// Time to build them, s.
     seconds: f64,
-    /// The halves' builder, its buffers kept for the coverage stage's scenes of its 90° split: reused,
-    /// they spare each of those two builds the first touch of about 110 MB of fresh memory on the
-    /// clinical phantom. Taken by the first to ask.
-    builder: std::sync::Mutex<Option<SceneBuilder>>,
-}
-
-impl Scenes<'_> {
-    /// The builder the halves' scenes were built with (a fresh one once taken).
-    pub(crate) fn take_builder(&self) -> SceneBuilder {
-        let mut kept = self.builder.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        kept.take().unwrap_or_default()
-    }
 }
 
 /// The scenes in `cell`, built (and timed) there on first use.
@@ -798,8 +786,7 @@ fn scenes_of<'c, 'm>(
         rayon::join(|| Scene::new(mesh), || (builder.build(h1.mesh()), builder.build(h2.mesh())));
     let (whole, halves) = (whole?, [first?, second?]);
     let seconds = started.elapsed().as_secs_f64();
-    let builder = std::sync::Mutex::new(Some(builder));
-    Ok(cell.get_or_init(|| Scenes { whole, halves, seconds, builder }))
+    Ok(cell.get_or_init(|| Scenes { whole, halves, seconds }))
 }
 
 /// Runs `f`, returning its result and its wall time in seconds.

@@ -1,6 +1,6 @@
 //! `collapse`: a binary BVH (obvhs's `Bvh2`, one triangle a leaf) turned into the compressed 8-wide BVH
 //! the traversals walk — the same tree obvhs's `bvh2_to_cwbvh` makes, in about 60 % of its time and an
-//! eighth of its memory.
+//! eighth of its memory; and the two edits a part's scene makes to a wide tree (`keep_slots`, `join`).
 //!
 //! The wide tree comes from the cost model of Ylitie, Karras and Laine, "Efficient Incoherent Ray
 //! Traversal on GPUs Through Compressed Wide BVHs" (HPG 2017): per binary node and per slot budget
@@ -17,6 +17,7 @@
 //! against obvhs's 0.21–0.23 s. Most of what is left waits on memory: a depth-first walk reads PLOC's
 //! nodes in an order their layout does not follow.
 
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::{Bvh2, node::Bvh2Node};
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::node::CwBvhNode;
@@ -258,31 +259,12 @@ impl Wide<'_, '_> {
     /// the leaves' primitives appended; the inner ones are put in `inner`, in slot order.
     fn node(&mut self, binary: usize, slots: &[u32], inner: &mut Vec<u32>) -> CwBvhNode {
         let nodes = &self.bvh2.nodes;
-        let aabb = nodes[binary].aabb();
-        let (lo, hi) = (aabb.min.to_array(), aabb.max.to_array());
-        // Per axis the smallest power of two, as obvhs rounds it, that spans the box in 255 steps.
-        let scale = std::array::from_fn::<f32, 3, _>(|a| {
-            ((hi[a] - lo[a]).max(1e-20) * (1.0 / QUANTA)).log2().ceil().exp2()
-        });
-        let mut node = CwBvhNode {
-            p: aabb.min.into(),
-            e: scale.map(|s| (s.to_bits() >> 23) as u8),
-            child_base_idx: self.nodes.len() as u32,
-            primitive_base_idx: self.primitives.len() as u32,
-            ..CwBvhNode::default()
-        };
-        let inverse = scale.map(|s| 1.0 / s);
+        let boxes = slots.iter().map(|&child| corners(nodes[child as usize].aabb()));
+        let mut node = quantised(corners(nodes[binary].aabb()), boxes);
+        node.child_base_idx = self.nodes.len() as u32;
+        node.primitive_base_idx = self.primitives.len() as u32;
         let mut leaf_primitives = 0u8;
         for (i, &child) in slots.iter().enumerate() {
-            let child_box = nodes[child as usize].aabb();
-            let (clo, chi) = (child_box.min.to_array(), child_box.max.to_array());
-            let quantise = |v: f32, a: usize, up: bool| steps((v - lo[a]) * inverse[a], up);
-            node.child_min_x[i] = quantise(clo[0], 0, false);
-            node.child_min_y[i] = quantise(clo[1], 1, false);
-            node.child_min_z[i] = quantise(clo[2], 2, false);
-            node.child_max_x[i] = quantise(chi[0], 0, true);
-            node.child_max_y[i] = quantise(chi[1], 1, true);
-            node.child_max_z[i] = quantise(chi[2], 2, true);
             if self.choices.at(child as usize, 0).choice() == Choice::Leaf {
                 let count = self.push_primitives(child as usize);
                 // The count in unary in the top three bits, the first primitive's offset below.
@@ -290,7 +272,7 @@ impl Wide<'_, '_> {
                 leaf_primitives += count;
             } else {
                 node.imask |= 1 << i;
-                node.child_meta[i] = (24 + i as u8) | 0b0010_0000;
+                node.child_meta[i] = inner_meta(i);
                 inner.push(child);
             }
         }
@@ -307,6 +289,124 @@ impl Wide<'_, '_> {
         let first = node.first_index as usize;
         self.push_primitives(first) + self.push_primitives(first + 1)
     }
+}
+
+/// The corners of `aabb`, as arrays.
+fn corners(aabb: &Aabb) -> ([f32; 3], [f32; 3]) {
+    (aabb.min.to_array(), aabb.max.to_array())
+}
+
+/// The `child_meta` of an inner child in slot `i`, as obvhs writes it.
+fn inner_meta(i: usize) -> u8 {
+    (24 + i as u8) | 0b0010_0000
+}
+
+/// A wide node over the box `(lo, hi)` with the boxes of its children, in slot order, quantised in it;
+/// its masks, metadata and offsets left for the caller.
+fn quantised(
+    (lo, hi): ([f32; 3], [f32; 3]),
+    children: impl Iterator<Item = ([f32; 3], [f32; 3])>,
+) -> CwBvhNode {
+    // Per axis the smallest power of two, as obvhs rounds it, that spans the box in 255 steps.
+    let scale = std::array::from_fn::<f32, 3, _>(|a| {
+        ((hi[a] - lo[a]).max(1e-20) * (1.0 / QUANTA)).log2().ceil().exp2()
+    });
+    let mut node =
+        CwBvhNode { p: lo.into(), e: scale.map(|s| (s.to_bits() >> 23) as u8), ..CwBvhNode::default() };
+    let inverse = scale.map(|s| 1.0 / s);
+    for (i, (clo, chi)) in children.enumerate() {
+        let quantise = |v: f32, a: usize, up: bool| steps((v - lo[a]) * inverse[a], up);
+        node.child_min_x[i] = quantise(clo[0], 0, false);
+        node.child_min_y[i] = quantise(clo[1], 1, false);
+        node.child_min_z[i] = quantise(clo[2], 2, false);
+        node.child_max_x[i] = quantise(chi[0], 0, true);
+        node.child_max_y[i] = quantise(chi[1], 1, true);
+        node.child_max_z[i] = quantise(chi[2], 2, true);
+    }
+    node
+}
+
+/// `first` and `second` as the two inner children of a new root: one tree holding the primitives of
+/// both, `second`'s slots numbered after `first`'s. The root comes first, then the two old roots, then
+/// the rest of `first`'s nodes and of `second`'s, each in its own order. So a part's scene adds its
+/// pieces to the whole surface's tree without building that again (`SceneBuilder::build_part`).
+pub(crate) fn join(first: &CwBvh, second: &CwBvh) -> CwBvh {
+    let mut total = first.total_aabb;
+    total.extend(second.total_aabb.min);
+    total.extend(second.total_aabb.max);
+    let mut root =
+        quantised(corners(&total), [&first.total_aabb, &second.total_aabb].into_iter().map(corners));
+    root.imask = 0b11;
+    root.child_meta[..2].copy_from_slice(&[inner_meta(0), inner_meta(1)]);
+    root.child_base_idx = 1;
+    let (first_len, slots) = (first.nodes.len() as u32, first.primitive_indices.len() as u32);
+    // A tree's root goes right after the new one, its other nodes (from 1) to `others_from` on: the
+    // children of a node move with them. (A node with no inner child keeps its unused base.)
+    let placed = |node: &CwBvhNode, others_from: u32, slot_offset: u32| CwBvhNode {
+        child_base_idx: if node.imask == 0 {
+            node.child_base_idx
+        } else {
+            node.child_base_idx - 1 + others_from
+        },
+        primitive_base_idx: node.primitive_base_idx + slot_offset,
+        ..*node
+    };
+    let mut nodes = Vec::with_capacity(first.nodes.len() + second.nodes.len() + 1);
+    nodes.push(root);
+    nodes.push(placed(&first.nodes[0], 3, 0));
+    nodes.push(placed(&second.nodes[0], 2 + first_len, slots));
+    nodes.extend(first.nodes[1..].iter().map(|n| placed(n, 3, 0)));
+    nodes.extend(second.nodes[1..].iter().map(|n| placed(n, 2 + first_len, slots)));
+    let mut primitive_indices = first.primitive_indices.clone();
+    primitive_indices.extend(second.primitive_indices.iter().map(|&p| p + slots));
+    CwBvh {
+        nodes,
+        primitive_indices,
+        total_aabb: total,
+        exact_node_aabbs: None,
+        uses_spatial_splits: first.uses_spatial_splits || second.uses_spatial_splits,
+    }
+}
+
+/// `bvh` with only the slots `keep` picks, renumbered in their order: each leaf keeps the primitives
+/// picked of its own, and one left with none becomes an empty child; the nodes, and their boxes, stay as
+/// they are (still holding what was dropped, which costs a traversal a few boxes but never a hit).
+/// Returns the tree and, per new slot, its old one.
+pub(crate) fn keep_slots(bvh: &CwBvh, keep: impl Fn(u32) -> bool) -> (CwBvh, Vec<u32>) {
+    let slots = bvh.primitive_indices.len() as u32;
+    // `before[s]`: how many of the slots before `s` are kept, which is `s`'s new number if it is.
+    let (mut before, mut kept) = (Vec::with_capacity(slots as usize + 1), Vec::new());
+    for slot in 0..slots {
+        before.push(kept.len() as u32);
+        if keep(slot) {
+            kept.push(slot);
+        }
+    }
+    before.push(kept.len() as u32);
+    let nodes = bvh
+        .nodes
+        .iter()
+        .map(|node| {
+            let base = before[node.primitive_base_idx as usize];
+            let mut kept_node = CwBvhNode { primitive_base_idx: base, ..*node };
+            for child in (0..8).filter(|&c| node.child_meta[c] != 0 && node.is_leaf(c)) {
+                let (first, count) = node.child_primitives(child);
+                let (from, to) = (before[first as usize], before[(first + count) as usize]);
+                kept_node.child_meta[child] =
+                    if from == to { 0 } else { (from - base) as u8 | ((1u8 << (to - from)) - 1) << 5 };
+            }
+            kept_node
+        })
+        .collect();
+    let primitive_indices = kept.iter().map(|&slot| bvh.primitive_indices[slot as usize]).collect();
+    let tree = CwBvh {
+        nodes,
+        primitive_indices,
+        total_aabb: bvh.total_aabb,
+        exact_node_aabbs: None,
+        uses_spatial_splits: bvh.uses_spatial_splits,
+    };
+    (tree, kept)
 }
 
 #[cfg(test)]

@@ -10,6 +10,26 @@ pub enum RenderError {
         /// Triangles in the mesh.
         triangles: usize,
     },
+    /// A part's map to the whole mesh that does not have one entry per triangle of the part.
+    #[error("the map of a part of {triangles} triangles to the whole mesh has {map} entries")]
+    PartMapLength {
+        /// Entries in the map.
+        map: usize,
+        /// Triangles in the part.
+        triangles: usize,
+    },
+    /// A part's triangle mapped to a triangle the whole mesh does not have.
+    #[error(
+        "triangle {triangle} of the part maps to triangle {whole_triangle}, but the whole mesh has {whole_triangles}"
+    )]
+    PartSource {
+        /// The part's triangle.
+        triangle: usize,
+        /// The whole-mesh triangle it names.
+        whole_triangle: u32,
+        /// Triangles in the whole mesh.
+        whole_triangles: usize,
+    },
     /// Per-pixel data whose length is not the pixel count.
     #[error("ID buffer {field} holds {given} values for a {width} x {height} image")]
     BufferLength {

@@ -17,7 +17,7 @@ use obvhs::ploc::PlocBuilder;
 use obvhs::triangle::Triangle;
 use rayon::prelude::*;
 
-use crate::collapse::collapse;
+use crate::collapse::{collapse, join, keep_slots};
 use crate::kernel::{CULL_SLACK, EDGE_MARGIN, KernelTriangle, closer};
 use crate::packet::Packet;
 use crate::{Hit, PixelRays, RenderError};
@@ -103,32 +103,79 @@ impl SceneBuilder {
 
     /// The scene of `mesh`, as [`Scene::new`] builds it.
     pub fn build<'m>(&mut self, mesh: &'m SurfaceMesh) -> Result<Scene<'m>, RenderError> {
-        let corners = |t: usize| mesh.triangles()[t].map(|v| mesh.positions()[v as usize]);
-        let kernel_of = |t: usize| {
-            let [a, b, c] = corners(t);
-            KernelTriangle::new(a, b, c)
-        };
-        if (0..mesh.triangle_count()).all(|t| kernel_of(t).is_degenerate()) {
-            return Err(RenderError::DegenerateMesh { triangles: mesh.triangle_count() });
-        }
+        check_area(mesh)?;
+        let (bvh, kernel, mesh_ids) = self.tree_of(mesh, 0..mesh.triangle_count() as u32);
+        Ok(Scene { mesh, bvh, kernel, mesh_ids, walk: OnceLock::new() })
+    }
+
+    /// The scene of `part`, a part of the mesh of `whole` — `to_whole[t]` is the triangle of `whole`'s
+    /// mesh that `part`'s triangle `t` is, or is a piece of (a fly-over half and its source triangles) —
+    /// made on `whole`'s tree instead of a tree of its own. The part's whole triangles (each the only one
+    /// from its source, with the same corners in the same order) keep their sources' slots, the slots of
+    /// every other triangle of `whole` are dropped from the leaves, and the pieces get a small tree of
+    /// their own, joined to `whole`'s under a new root.
+    ///
+    /// Every ray then meets the same triangles at the same distances as on [`Scene::new`]`(part)`, so it
+    /// gives the same first hit, bar which of two triangles wins an exact tie (a ray through an edge they
+    /// share). For a part cast at only a few pixels, such as the coverage stage's 90° repeat of the
+    /// fly-over, this costs a pass over `whole`'s nodes and a copy of the part's triangles instead of a
+    /// build; a ray opens a few more boxes, which still hold what was dropped.
+    pub fn build_part<'p>(
+        &mut self,
+        whole: &Scene<'_>,
+        part: &'p SurfaceMesh,
+        to_whole: &[u32],
+    ) -> Result<Scene<'p>, RenderError> {
+        check_part_map(whole.mesh, part, to_whole)?;
+        check_area(part)?;
+        let same = same_triangles(whole.mesh, part, to_whole);
+        let (tree, slots) =
+            keep_slots(&whole.bvh, |slot| same[whole.mesh_ids[slot as usize] as usize] != NO_SLOT);
+        let mut kernel: Vec<KernelTriangle> = slots.iter().map(|&slot| whole.kernel[slot as usize]).collect();
+        let mut mesh_ids: Vec<u32> =
+            slots.iter().map(|&slot| same[whole.mesh_ids[slot as usize] as usize]).collect();
+        let mut kept = vec![false; part.triangle_count()];
+        mesh_ids.iter().for_each(|&t| kept[t as usize] = true);
+        let pieces = (0..part.triangle_count() as u32).filter(|&t| !kept[t as usize]);
+        let (of_pieces, pieces_kernel, pieces_ids) = self.tree_of(part, pieces);
+        let mut bvh = if pieces_ids.is_empty() { tree } else { join(&tree, &of_pieces) };
+        kernel.extend(pieces_kernel);
+        mesh_ids.extend(pieces_ids);
+        bvh.primitive_indices.clone_from(&mesh_ids);
+        Ok(Scene { mesh: part, bvh, kernel, mesh_ids, walk: OnceLock::new() })
+    }
+
+    /// The wide tree of `mesh`'s triangles `ids` (see [`Scene::new`]), their kernel triangles in its slot
+    /// order and the mesh triangle of each slot; an empty tree for no triangles.
+    fn tree_of(
+        &mut self,
+        mesh: &SurfaceMesh,
+        ids: impl Iterator<Item = u32>,
+    ) -> (CwBvh, Vec<KernelTriangle>, Vec<u32>) {
+        let mut picked = Vec::new();
         self.triangles.clear();
-        self.triangles.extend((0..mesh.triangle_count()).map(|t| {
-            let [a, b, c] = corners(t);
+        self.triangles.extend(ids.map(|t| {
+            picked.push(t);
+            let [a, b, c] = corners(mesh, t as usize);
             Triangle { v0: a.into(), v1: b.into(), v2: c.into() }
         }));
+        if picked.is_empty() {
+            return (CwBvh::default(), Vec::new(), Vec::new());
+        }
         self.build_bvh2();
         let bvh = collapse(&self.bvh2, BvhBuildParams::very_fast_build().max_prims_per_leaf.clamp(1, 3));
-        let mesh_ids = bvh.primitive_indices.clone();
         // From the builder's copy of the corners, one 36-byte read a triangle in the tree's order, rather
         // than a corner index and three positions gathered from the mesh: the same `f32`s.
-        let kernel = mesh_ids
+        let kernel = bvh
+            .primitive_indices
             .iter()
-            .map(|&id| {
-                let Triangle { v0, v1, v2 } = self.triangles[id as usize];
+            .map(|&k| {
+                let Triangle { v0, v1, v2 } = self.triangles[k as usize];
                 KernelTriangle::new(v0.to_array(), v1.to_array(), v2.to_array())
             })
             .collect();
-        Ok(Scene { mesh, bvh, kernel, mesh_ids, walk: OnceLock::new() })
+        let mesh_ids = bvh.primitive_indices.iter().map(|&k| picked[k as usize]).collect();
+        (bvh, kernel, mesh_ids)
     }
 
     /// The binary BVH of the builder's triangles, one triangle a leaf: PLOC and reinsertion, into
@@ -149,6 +196,56 @@ impl SceneBuilder {
         );
         self.reinsertion.run(&mut self.bvh2, params.reinsertion_batch_ratio, None);
     }
+}
+
+/// The corners of triangle `t` of `mesh`, as stored.
+fn corners(mesh: &SurfaceMesh, t: usize) -> [[f32; 3]; 3] {
+    mesh.triangles()[t].map(|v| mesh.positions()[v as usize])
+}
+
+/// An error unless some triangle of `mesh` has an area a ray can hit.
+fn check_area(mesh: &SurfaceMesh) -> Result<(), RenderError> {
+    let degenerate = |t: usize| {
+        let [a, b, c] = corners(mesh, t);
+        KernelTriangle::new(a, b, c).is_degenerate()
+    };
+    if (0..mesh.triangle_count()).all(degenerate) {
+        return Err(RenderError::DegenerateMesh { triangles: mesh.triangle_count() });
+    }
+    Ok(())
+}
+
+/// An error unless `to_whole` names a triangle of `whole` for each triangle of `part`.
+fn check_part_map(whole: &SurfaceMesh, part: &SurfaceMesh, to_whole: &[u32]) -> Result<(), RenderError> {
+    if to_whole.len() != part.triangle_count() {
+        return Err(RenderError::PartMapLength { map: to_whole.len(), triangles: part.triangle_count() });
+    }
+    match to_whole.iter().position(|&w| w as usize >= whole.triangle_count()) {
+        Some(t) => Err(RenderError::PartSource {
+            triangle: t,
+            whole_triangle: to_whole[t],
+            whole_triangles: whole.triangle_count(),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Per triangle of `whole`, the triangle of `part` that is it — the only one from it (by `to_whole`),
+/// with the same corners, bit for bit, in the same order — or [`NO_SLOT`]: none comes from it, or it was
+/// cut into pieces.
+fn same_triangles(whole: &SurfaceMesh, part: &SurfaceMesh, to_whole: &[u32]) -> Vec<u32> {
+    let (mut same, mut uses) = (vec![NO_SLOT; whole.triangle_count()], vec![0u8; whole.triangle_count()]);
+    for (t, &w) in to_whole.iter().enumerate() {
+        uses[w as usize] = uses[w as usize].saturating_add(1);
+        same[w as usize] = t as u32;
+    }
+    let bits = |corners: [[f32; 3]; 3]| corners.map(|c| c.map(f32::to_bits));
+    for (w, t) in same.iter_mut().enumerate() {
+        if *t != NO_SLOT && (uses[w] > 1 || bits(corners(part, *t as usize)) != bits(corners(whole, w))) {
+            *t = NO_SLOT;
+        }
+    }
+    same
 }
 
 /// The binary BVH [`Scene::new`] collapses for `triangles`, by a fresh builder.
@@ -649,6 +746,118 @@ mod tests {
 
     /// A builder that built other scenes before builds the tree a fresh one builds: larger, smaller and
     /// equal meshes in turn, node for node and slot for slot.
+    /// The part of `mesh` where `x + 0.6 y < 17.3` (no vertex lies on that line), as a split makes a
+    /// half: the triangles wholly inside kept as they are, the others clipped to pieces at new `f32`
+    /// corners; and each part triangle's source.
+    fn cut_part(mesh: &SurfaceMesh) -> (SurfaceMesh, Vec<u32>) {
+        let side = |p: [f32; 3]| f64::from(p[0]) + 0.6 * f64::from(p[1]) - 17.3;
+        let mut positions = mesh.positions().to_vec();
+        let (mut triangles, mut to_whole) = (Vec::new(), Vec::new());
+        for (w, corners) in mesh.triangles().iter().enumerate() {
+            let s = corners.map(|v| side(mesh.positions()[v as usize]));
+            if s.iter().all(|&x| x < 0.0) {
+                triangles.push(*corners);
+                to_whole.push(w as u32);
+                continue;
+            }
+            // The triangle clipped to the inside: its corners inside, in order, and where its edges cross.
+            let mut polygon = Vec::new();
+            for k in 0..3 {
+                let (a, b) = (corners[k], corners[(k + 1) % 3]);
+                if s[k] < 0.0 {
+                    polygon.push(a);
+                }
+                if (s[k] < 0.0) != (s[(k + 1) % 3] < 0.0) {
+                    let f = s[k] / (s[k] - s[(k + 1) % 3]);
+                    let [pa, pb] = [a, b].map(|v| DVec3::from(mesh.positions()[v as usize].map(f64::from)));
+                    positions.push(pa.lerp(pb, f).as_vec3().to_array());
+                    polygon.push(positions.len() as u32 - 1);
+                }
+            }
+            for k in 1..polygon.len().saturating_sub(1) {
+                triangles.push([polygon[0], polygon[k], polygon[k + 1]]);
+                to_whole.push(w as u32);
+            }
+        }
+        let normals = vec![[0.0, 0.0, 1.0]; positions.len()];
+        (SurfaceMesh::new(positions, normals, triangles).unwrap(), to_whole)
+    }
+
+    /// A part cast on the whole mesh's tree meets what it meets on a tree of its own: every ray (from
+    /// above and below the surface, steep and grazing) the same hit at the same distance, the same
+    /// facing, the same triangle but at exact ties, and nothing where the part has no triangle though
+    /// the whole mesh has; the same occlusion answers, the same ID buffers, the same walks.
+    #[test]
+    fn a_part_on_the_whole_tree_hits_what_its_own_tree_hits() {
+        let mesh = height_field(40);
+        let (part, to_whole) = cut_part(&mesh);
+        let whole = Scene::new(&mesh).unwrap();
+        let own = Scene::new(&part).unwrap();
+        let on_whole = SceneBuilder::new().build_part(&whole, &part, &to_whole).unwrap();
+        let pieces = (0..part.triangle_count())
+            .filter(|&t| part.corners(t) != mesh.corners(to_whole[t] as usize))
+            .count();
+        assert!(pieces > 40 && part.triangle_count() > 500, "{pieces} pieces of {}", part.triangle_count());
+        let (mut hits, mut ties, mut only_whole) = (0, 0, 0);
+        for i in 0..4000 {
+            let k = f64::from(i);
+            let origin = DVec3::new(20.0 + 18.0 * (k * 0.37).sin(), 20.0 + 18.0 * (k * 0.71).cos(), 6.0);
+            let origin = if i % 3 == 0 { origin.with_z(-5.0) } else { origin };
+            let target = DVec3::new(20.0 + 19.0 * (k * 0.13).cos(), 20.0 + 19.0 * (k * 0.29).sin(), 0.0);
+            let direction = target - origin;
+            let (a, b) = (own.first_hit(origin, direction), on_whole.first_hit(origin, direction));
+            assert_eq!(a.is_some(), b.is_some(), "ray {i}");
+            assert_eq!(own.occluded(origin, direction, 30.0), on_whole.occluded(origin, direction, 30.0));
+            if let (Some(a), Some(b)) = (a, b) {
+                assert_eq!((a.depth_mm.to_bits(), a.front_facing), (b.depth_mm.to_bits(), b.front_facing));
+                hits += 1;
+                ties += usize::from(a.triangle != b.triangle);
+                let unit = direction.normalize();
+                assert_eq!(own.walk_along(origin, unit, a.triangle, 1), Some((a.triangle, a.depth_mm)));
+                assert_eq!(on_whole.walk_along(origin, unit, a.triangle, 1), Some((a.triangle, a.depth_mm)));
+            } else if whole.first_hit(origin, direction).is_some() {
+                only_whole += 1;
+            }
+        }
+        assert!(hits > 500 && only_whole > 500 && ties < hits / 50, "{hits} hits, {ties} ties, {only_whole}");
+        let view = crate::View::looking(
+            DVec3::new(6.0, 6.0, 7.0),
+            DVec3::new(0.2, 0.1, -1.0),
+            DVec3::Y,
+            80.0,
+            64,
+            64,
+        )
+        .unwrap();
+        let (a, b) = (crate::cast(&own, &view), crate::cast(&on_whole, &view));
+        assert_eq!(
+            a.depth_mm().iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+            b.depth_mm().iter().map(|d| d.to_bits()).collect::<Vec<_>>()
+        );
+        let differ = a.triangles().iter().zip(b.triangles()).filter(|(x, y)| x != y).count();
+        assert!(
+            differ < 40 && a.triangles().iter().filter(|&&t| t != crate::NO_HIT).count() > 1000,
+            "{differ}"
+        );
+    }
+
+    /// A part's map must name a whole triangle for each of the part's.
+    #[test]
+    fn a_part_map_of_another_mesh_is_refused() {
+        let mesh = height_field(10);
+        let (part, mut to_whole) = cut_part(&mesh);
+        let whole = Scene::new(&mesh).unwrap();
+        let mut builder = SceneBuilder::new();
+        let short = builder.build_part(&whole, &part, &to_whole[1..]).unwrap_err();
+        assert_eq!(
+            short,
+            RenderError::PartMapLength { map: to_whole.len() - 1, triangles: part.triangle_count() }
+        );
+        to_whole[3] = mesh.triangle_count() as u32;
+        let beyond = builder.build_part(&whole, &part, &to_whole).unwrap_err();
+        assert!(matches!(beyond, RenderError::PartSource { triangle: 3, .. }), "{beyond}");
+    }
+
     #[test]
     fn a_reused_builder_builds_what_a_fresh_one_builds() {
         let meshes = [height_field(60), height_field(30), height_field(45), height_field(45)];
