@@ -120,6 +120,11 @@ impl SceneBuilder {
     /// share). For a part cast at only a few pixels, such as the coverage stage's 90° repeat of the
     /// fly-over, this costs a pass over `whole`'s nodes and a copy of the part's triangles instead of a
     /// build; a ray opens a few more boxes, which still hold what was dropped.
+    ///
+    /// Such a scene does not walk: [`Scene::walk_pixel`] and the other walks give `None`, which proves
+    /// nothing and so is always a true answer. A walk needs the part's adjacency, which the repeat's two
+    /// halves took 0.043–0.048 s each to find, on one core while the other waited for it, to spare the
+    /// casting of some 700 pixels.
     pub fn build_part<'p>(
         &mut self,
         whole: &Scene<'_>,
@@ -142,7 +147,7 @@ impl SceneBuilder {
         kernel.extend(pieces_kernel);
         mesh_ids.extend(pieces_ids);
         bvh.primitive_indices.clone_from(&mesh_ids);
-        Ok(Scene { mesh: part, bvh, kernel, mesh_ids, walk: OnceLock::new() })
+        Ok(Scene { mesh: part, bvh, kernel, mesh_ids, walk: OnceLock::from(Walk::none()) })
     }
 
     /// The wide tree of `mesh`'s triangles `ids` (see [`Scene::new`]), their kernel triangles in its slot
@@ -467,6 +472,11 @@ impl<'m> Scene<'m> {
 }
 
 impl Walk {
+    /// A walk that starts nowhere: no triangle has a slot to start from.
+    fn none() -> Self {
+        Self { steps: Vec::new(), slot_of: Vec::new() }
+    }
+
     /// The slots' neighbours, from the mesh's adjacency and the BVH's slot order.
     fn new(mesh: &SurfaceMesh, mesh_ids: &[u32]) -> Self {
         let mut slot_of = vec![NO_SLOT; mesh_ids.len()];
@@ -786,7 +796,7 @@ mod tests {
     /// A part cast on the whole mesh's tree meets what it meets on a tree of its own: every ray (from
     /// above and below the surface, steep and grazing) the same hit at the same distance, the same
     /// facing, the same triangle but at exact ties, and nothing where the part has no triangle though
-    /// the whole mesh has; the same occlusion answers, the same ID buffers, the same walks.
+    /// the whole mesh has; the same occlusion answers and the same ID buffers; no walks.
     #[test]
     fn a_part_on_the_whole_tree_hits_what_its_own_tree_hits() {
         let mesh = height_field(40);
@@ -814,7 +824,11 @@ mod tests {
                 ties += usize::from(a.triangle != b.triangle);
                 let unit = direction.normalize();
                 assert_eq!(own.walk_along(origin, unit, a.triangle, 1), Some((a.triangle, a.depth_mm)));
-                assert_eq!(on_whole.walk_along(origin, unit, a.triangle, 1), Some((a.triangle, a.depth_mm)));
+                assert_eq!(
+                    on_whole.walk_along(origin, unit, a.triangle, 1),
+                    None,
+                    "a part's scene does not walk"
+                );
             } else if whole.first_hit(origin, direction).is_some() {
                 only_whole += 1;
             }
