@@ -111,8 +111,8 @@ impl SceneBuilder {
     /// The scene of `part`, a part of the mesh of `whole` — `to_whole[t]` is the triangle of `whole`'s
     /// mesh that `part`'s triangle `t` is, or is a piece of (a fly-over half and its source triangles) —
     /// made on `whole`'s tree instead of a tree of its own. The part's whole triangles (each the only one
-    /// from its source, with the same corners in the same order) keep their sources' slots, the slots of
-    /// every other triangle of `whole` are dropped from the leaves, and the pieces get a small tree of
+    /// from its source, with the same corners in the same order) keep their sources' places in the tree,
+    /// every other triangle of `whole` is dropped from the leaves, and the pieces get a small tree of
     /// their own, joined to `whole`'s under a new root.
     ///
     /// Every ray then meets the same triangles at the same distances as on [`Scene::new`]`(part)`, so it
@@ -754,8 +754,6 @@ mod tests {
         normal.dot(mesh.corners(t)[0] - origin) / normal.dot(direction)
     }
 
-    /// A builder that built other scenes before builds the tree a fresh one builds: larger, smaller and
-    /// equal meshes in turn, node for node and slot for slot.
     /// The part of `mesh` where `x + 0.6 y < 17.3` (no vertex lies on that line), as a split makes a
     /// half: the triangles wholly inside kept as they are, the others clipped to pieces at new `f32`
     /// corners; and each part triangle's source.
@@ -872,6 +870,8 @@ mod tests {
         assert!(matches!(beyond, RenderError::PartSource { triangle: 3, .. }), "{beyond}");
     }
 
+    /// A builder that built other scenes before builds the tree a fresh one builds: larger, smaller and
+    /// equal meshes in turn, node for node and slot for slot.
     #[test]
     fn a_reused_builder_builds_what_a_fresh_one_builds() {
         let meshes = [height_field(60), height_field(30), height_field(45), height_field(45)];
