@@ -1,7 +1,8 @@
 //! `flyover-render`: CPU ray casting of the colon surface — ID buffers, shaded frames, fly-over composition.
 //!
 //! Consumes: a [`flyover_mesh::SurfaceMesh`] (the whole lumen surface for a fly-through, or one half for a
-//! fly-over), made once into a [`Scene`] (obvhs's compressed 8-wide BVH), and pinhole [`View`]s (one per
+//! fly-over), made once into a [`Scene`] (obvhs's compressed 8-wide BVH; a half cast at only a few pixels
+//! can instead be made on the whole surface's tree, [`SceneBuilder::build_part`]), and pinhole [`View`]s (one per
 //! camera frame; [`views_of`] makes them from `flyover-camera`'s frames at an image size). Produces, per
 //! view: an [`IdBuffer`] ([`cast`]: per pixel the mesh triangle id its primary ray
 //! hits first, the distance in mm and whether the hit is front-facing; [`cast_within`] stops the rays at a

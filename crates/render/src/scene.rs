@@ -267,7 +267,7 @@ impl<'m> Scene<'m> {
     /// traversal stack, which the regular staircase surface of a straight, axis-aligned tube exceeds
     /// (`tests/degenerate.rs` in the pipeline), while our traversal keeps its stack in a `Vec` and takes
     /// any depth), collapsed to an 8-wide compressed BVH with up to three triangles a leaf by our own
-    /// [`collapse`], which gives obvhs's tree in less time and memory (0.12–0.15 s instead of 0.21–0.23 s
+    /// `collapse`, which gives obvhs's tree in less time and memory (0.12–0.15 s instead of 0.21–0.23 s
     /// for the clinical surface's 1.2 million triangles, and 17 MB of decisions instead of 135 MB). No
     /// spatial splits: every triangle sits in exactly one leaf, so slot → id is a plain lookup. Children
     /// are not put in obvhs's per-octant order: our traversal sorts each node's children by their distance
