@@ -327,7 +327,8 @@ fn quantised(
 }
 
 /// `first` and `second` as the two inner children of a new root: one tree holding the primitives of
-/// both, `second`'s slots numbered after `first`'s. The root comes first, then the two old roots, then
+/// both, `second`'s slots numbered after `first`'s (its primitive indices are `first`'s, then
+/// `second`'s, as they are). The root comes first, then the two old roots, then
 /// the rest of `first`'s nodes and of `second`'s, each in its own order. So a part's scene adds its
 /// pieces to the whole surface's tree without building that again (`SceneBuilder::build_part`).
 pub(crate) fn join(first: &CwBvh, second: &CwBvh) -> CwBvh {
@@ -357,8 +358,7 @@ pub(crate) fn join(first: &CwBvh, second: &CwBvh) -> CwBvh {
     nodes.push(placed(&second.nodes[0], 2 + first_len, slots));
     nodes.extend(first.nodes[1..].iter().map(|n| placed(n, 3, 0)));
     nodes.extend(second.nodes[1..].iter().map(|n| placed(n, 2 + first_len, slots)));
-    let mut primitive_indices = first.primitive_indices.clone();
-    primitive_indices.extend(second.primitive_indices.iter().map(|&p| p + slots));
+    let primitive_indices = [&first.primitive_indices[..], &second.primitive_indices[..]].concat();
     CwBvh {
         nodes,
         primitive_indices,
@@ -368,18 +368,19 @@ pub(crate) fn join(first: &CwBvh, second: &CwBvh) -> CwBvh {
     }
 }
 
-/// `bvh` with only the slots `keep` picks, renumbered in their order: each leaf keeps the primitives
-/// picked of its own, and one left with none becomes an empty child; the nodes, and their boxes, stay as
-/// they are (still holding what was dropped, which costs a traversal a few boxes but never a hit).
-/// Returns the tree and, per new slot, its old one.
-pub(crate) fn keep_slots(bvh: &CwBvh, keep: impl Fn(u32) -> bool) -> (CwBvh, Vec<u32>) {
-    let slots = bvh.primitive_indices.len() as u32;
+/// `bvh` with only the primitives `renamed` gives a new index, their slots renumbered in order: each leaf
+/// keeps those of its own, and one left with none becomes an empty child; the nodes, and their boxes,
+/// stay as they are (still holding what was dropped, which costs a traversal a few boxes but never a
+/// hit). Returns the tree and, per new slot, its old one.
+pub(crate) fn keep_slots(bvh: &CwBvh, renamed: impl Fn(u32) -> Option<u32>) -> (CwBvh, Vec<u32>) {
     // `before[s]`: how many of the slots before `s` are kept, which is `s`'s new number if it is.
-    let (mut before, mut kept) = (Vec::with_capacity(slots as usize + 1), Vec::new());
-    for slot in 0..slots {
+    let mut before = Vec::with_capacity(bvh.primitive_indices.len() + 1);
+    let (mut kept, mut primitive_indices) = (Vec::new(), Vec::new());
+    for (slot, &primitive) in bvh.primitive_indices.iter().enumerate() {
         before.push(kept.len() as u32);
-        if keep(slot) {
-            kept.push(slot);
+        if let Some(new) = renamed(primitive) {
+            kept.push(slot as u32);
+            primitive_indices.push(new);
         }
     }
     before.push(kept.len() as u32);
@@ -398,7 +399,6 @@ pub(crate) fn keep_slots(bvh: &CwBvh, keep: impl Fn(u32) -> bool) -> (CwBvh, Vec
             kept_node
         })
         .collect();
-    let primitive_indices = kept.iter().map(|&slot| bvh.primitive_indices[slot as usize]).collect();
     let tree = CwBvh {
         nodes,
         primitive_indices,

@@ -104,7 +104,8 @@ impl SceneBuilder {
     /// The scene of `mesh`, as [`Scene::new`] builds it.
     pub fn build<'m>(&mut self, mesh: &'m SurfaceMesh) -> Result<Scene<'m>, RenderError> {
         check_area(mesh)?;
-        let (bvh, kernel, mesh_ids) = self.tree_of(mesh, 0..mesh.triangle_count() as u32);
+        let (bvh, kernel) = self.tree_of(mesh, 0..mesh.triangle_count() as u32);
+        let mesh_ids = bvh.primitive_indices.clone();
         Ok(Scene { mesh, bvh, kernel, mesh_ids, walk: OnceLock::new() })
     }
 
@@ -134,29 +135,26 @@ impl SceneBuilder {
         check_part_map(whole.mesh, part, to_whole)?;
         check_area(part)?;
         let same = same_triangles(whole.mesh, part, to_whole);
-        let (tree, slots) =
-            keep_slots(&whole.bvh, |slot| same[whole.mesh_ids[slot as usize] as usize] != NO_SLOT);
+        // The whole tree's primitives are the whole mesh's triangles; the part's keep theirs, renamed.
+        let (tree, slots) = keep_slots(&whole.bvh, |w| Some(same[w as usize]).filter(|&t| t != NO_SLOT));
         let mut kernel: Vec<KernelTriangle> = slots.iter().map(|&slot| whole.kernel[slot as usize]).collect();
-        let mut mesh_ids: Vec<u32> =
-            slots.iter().map(|&slot| same[whole.mesh_ids[slot as usize] as usize]).collect();
         let mut kept = vec![false; part.triangle_count()];
-        mesh_ids.iter().for_each(|&t| kept[t as usize] = true);
+        tree.primitive_indices.iter().for_each(|&t| kept[t as usize] = true);
         let pieces = (0..part.triangle_count() as u32).filter(|&t| !kept[t as usize]);
-        let (of_pieces, pieces_kernel, pieces_ids) = self.tree_of(part, pieces);
-        let mut bvh = if pieces_ids.is_empty() { tree } else { join(&tree, &of_pieces) };
+        let (of_pieces, pieces_kernel) = self.tree_of(part, pieces);
         kernel.extend(pieces_kernel);
-        mesh_ids.extend(pieces_ids);
-        bvh.primitive_indices.clone_from(&mesh_ids);
+        let bvh = if of_pieces.primitive_indices.is_empty() { tree } else { join(&tree, &of_pieces) };
+        let mesh_ids = bvh.primitive_indices.clone();
         Ok(Scene { mesh: part, bvh, kernel, mesh_ids, walk: OnceLock::from(Walk::none()) })
     }
 
-    /// The wide tree of `mesh`'s triangles `ids` (see [`Scene::new`]), their kernel triangles in its slot
-    /// order and the mesh triangle of each slot; an empty tree for no triangles.
+    /// The wide tree of `mesh`'s triangles `ids` (see [`Scene::new`]), its primitive indices those mesh
+    /// triangles, and their kernel triangles in its slot order; an empty tree for no triangles.
     fn tree_of(
         &mut self,
         mesh: &SurfaceMesh,
         ids: impl Iterator<Item = u32>,
-    ) -> (CwBvh, Vec<KernelTriangle>, Vec<u32>) {
+    ) -> (CwBvh, Vec<KernelTriangle>) {
         let mut picked = Vec::new();
         self.triangles.clear();
         self.triangles.extend(ids.map(|t| {
@@ -165,10 +163,10 @@ impl SceneBuilder {
             Triangle { v0: a.into(), v1: b.into(), v2: c.into() }
         }));
         if picked.is_empty() {
-            return (CwBvh::default(), Vec::new(), Vec::new());
+            return (CwBvh::default(), Vec::new());
         }
         self.build_bvh2();
-        let bvh = collapse(&self.bvh2, BvhBuildParams::very_fast_build().max_prims_per_leaf.clamp(1, 3));
+        let mut bvh = collapse(&self.bvh2, BvhBuildParams::very_fast_build().max_prims_per_leaf.clamp(1, 3));
         // From the builder's copy of the corners, one 36-byte read a triangle in the tree's order, rather
         // than a corner index and three positions gathered from the mesh: the same `f32`s.
         let kernel = bvh
@@ -179,8 +177,8 @@ impl SceneBuilder {
                 KernelTriangle::new(v0.to_array(), v1.to_array(), v2.to_array())
             })
             .collect();
-        let mesh_ids = bvh.primitive_indices.iter().map(|&k| picked[k as usize]).collect();
-        (bvh, kernel, mesh_ids)
+        bvh.primitive_indices.iter_mut().for_each(|k| *k = picked[*k as usize]);
+        (bvh, kernel)
     }
 
     /// The binary BVH of the builder's triangles, one triangle a leaf: PLOC and reinsertion, into
