@@ -223,7 +223,9 @@ pub struct Run {
 pub enum StageEvent {
     /// A stage starts (the one before it has finished): `load` (the phantom or the scan), `segment`,
     /// `centerline`, `mesh`, `rings`, `split`, `camera`, `scenes` (the BVHs render and coverage share),
-    /// `render`, `coverage`; the last three only when they run.
+    /// `render`, `coverage`; the last three only when they run. The surface is extracted during
+    /// `centerline`, beside its path (which keeps only one core busy), so `mesh` may find it made; each
+    /// stage's reported seconds are still its own work's.
     Started(&'static str),
     /// The stage that started last came from the cache instead of being computed.
     Loaded(&'static str),
@@ -428,14 +430,25 @@ impl Driver<'_> {
             return Ok(None);
         }
 
-        let ((distance, centerline, distance_s), seconds, cached) = self.stage(
+        // The surface needs only the mask: it is extracted beside the centerline's path, whose fast
+        // marching keeps one core busy and leaves the other idle. Each stage's time is its own.
+        let will_mesh = until >= Stage::Mesh && self.will_compute(Stage::Mesh, true, key(|k| &k.mesh));
+        let mut early_mesh = None;
+        let ((distance, centerline, distance_s), seconds, cached) = self.stage_timed(
             Stage::Centerline,
             key(|k| &k.centerline),
             || {
                 let (distance, distance_s) = timed(|| flyover_centerline::distance_field(&lumen));
                 let distance = distance?;
-                let centerline = flyover_centerline::extract_centerline(&distance, &params.centerline)?;
-                Ok((distance, centerline, distance_s))
+                let ((centerline, path_s), mesh) = rayon::join(
+                    || timed(|| flyover_centerline::extract_centerline(&distance, &params.centerline)),
+                    || {
+                        will_mesh
+                            .then(|| timed(|| flyover_mesh::extract(source.scan(), &lumen, &params.mesh)))
+                    },
+                );
+                early_mesh = mesh;
+                Ok(((distance, centerline?, distance_s), distance_s + path_s))
             },
             |payload| match payload {
                 Payload::Centerline { distance_values, centerline } => {
@@ -452,10 +465,14 @@ impl Driver<'_> {
             return Ok(None);
         }
 
-        let (extraction, seconds, cached) = self.stage(
+        let (extraction, seconds, cached) = self.stage_timed(
             Stage::Mesh,
             key(|k| &k.mesh),
-            || Ok(flyover_mesh::extract(source.scan(), &lumen, &params.mesh)?),
+            || {
+                let (extraction, seconds) = early_mesh
+                    .unwrap_or_else(|| timed(|| flyover_mesh::extract(source.scan(), &lumen, &params.mesh)));
+                Ok((extraction?, seconds))
+            },
             |payload| match payload {
                 Payload::Mesh(extraction) => Ok(extraction),
                 _ => Err(WRONG_PAYLOAD.to_owned()),
@@ -646,6 +663,24 @@ impl Driver<'_> {
         rebuild: impl FnOnce(Payload) -> Result<T, String>,
         artifact: impl FnOnce(&T) -> Artifact<'_>,
     ) -> Result<(T, f64, bool), PipelineError> {
+        let timed_compute = || {
+            let (computed, seconds) = timed(compute);
+            Ok((computed?, seconds))
+        };
+        self.stage_timed(stage, key, timed_compute, rebuild, artifact)
+    }
+
+    /// [`Driver::stage`] for a stage whose computation times itself: `compute` gives the artifact and the
+    /// seconds it took, which is not the wall time of the call when part of it ran beside another
+    /// stage.
+    fn stage_timed<T>(
+        &mut self,
+        stage: Stage,
+        key: Option<&Key>,
+        compute: impl FnOnce() -> Result<(T, f64), PipelineError>,
+        rebuild: impl FnOnce(Payload) -> Result<T, String>,
+        artifact: impl FnOnce(&T) -> Artifact<'_>,
+    ) -> Result<(T, f64, bool), PipelineError> {
         let name = stage.name();
         (self.observe)(StageEvent::Started(name));
         let started = Instant::now();
@@ -671,9 +706,7 @@ impl Driver<'_> {
             let file = store.path(name).display().to_string();
             self.notes.extend(unusable.map(|problem| CacheNote { stage: Some(name), file, problem }));
         }
-        let started = Instant::now();
-        let computed = compute()?;
-        let seconds = started.elapsed().as_secs_f64();
+        let (computed, seconds) = compute()?;
         if let (Some(store), Some(key)) = (self.folder.as_ref().map(|f| &f.store), key) {
             store.save(key, &artifact(&computed))?;
         }

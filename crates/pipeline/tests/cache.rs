@@ -234,6 +234,28 @@ fn subcommand_stops_write_their_entries_and_outputs_only() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The surface the pipeline extracts beside the centerline's path is the one it extracts alone, after a
+/// stop at the centerline, from the centerline's entry; and the mesh stage reports the extraction's own
+/// time, not the moment it takes to pick up a finished surface.
+#[test]
+fn the_mesh_extracted_beside_the_centerline_is_the_one_extracted_alone() {
+    let (beside, alone) = (fresh_dir("beside"), fresh_dir("alone"));
+    let together = run_in_folder(&input(), &params(), &beside, Stage::Mesh, &mut |_| {}).unwrap();
+    run_in_folder(&input(), &params(), &alone, Stage::Centerline, &mut |_| {}).unwrap();
+    let after = run_in_folder(&input(), &params(), &alone, Stage::Mesh, &mut |_| {}).unwrap();
+    assert_eq!(cached(&after), [("segment", true), ("centerline", true), ("mesh", false)]);
+    for name in ["colon.stl", "cache/mesh.bin"] {
+        let read = |dir: &Path| std::fs::read(dir.join(name)).unwrap();
+        assert!(read(&beside) == read(&alone), "{name} differs");
+    }
+    let mesh_s = together.stages.iter().find(|o| o.stage == Stage::Mesh).unwrap().seconds;
+    // Marching cubes over the small phantom's grid takes milliseconds on any machine.
+    assert!(mesh_s > 1e-3, "the mesh stage took {mesh_s} s");
+    for dir in [beside, alone] {
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
 /// Every output file under `dir` but `report.json` and the cache, with what says whether it was written
 /// again (its inode and mtime: an atomic write makes a new file) and its bytes.
 fn outputs(dir: &Path) -> BTreeMap<String, (u64, SystemTime, Vec<u8>)> {
