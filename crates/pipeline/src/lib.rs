@@ -26,6 +26,7 @@ mod report;
 
 use std::cell::OnceCell;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use cache::{Artifact, CacheError, Key, KeyChain, Lookup, MANIFEST_FILE, Manifest, Payload, Store};
@@ -544,11 +545,11 @@ impl Driver<'_> {
         // will be is known from the entries' headers; an entry that still turns out unusable has its
         // stage build them when it needs them.
         let scenes = OnceCell::new();
-        if self.will_compute(Stage::Render, render.is_some(), key(|k| &k.render))
-            || self.will_compute(Stage::Coverage, coverage_params.is_some(), key(|k| &k.coverage))
-        {
+        let coverage_computed =
+            self.will_compute(Stage::Coverage, coverage_params.is_some(), key(|k| &k.coverage));
+        if self.will_compute(Stage::Render, render.is_some(), key(|k| &k.render)) || coverage_computed {
             (self.observe)(StageEvent::Started("scenes"));
-            scenes_of(&scenes, &mesh, &halves)?;
+            scenes_of(&scenes, &mesh, &halves, coverage_computed)?;
         }
         let bvh_seconds = || scenes.get().map_or(0.0, |s: &Scenes<'_>| s.seconds);
 
@@ -559,7 +560,7 @@ impl Driver<'_> {
                     key(|k| &k.render),
                     || {
                         frames::render_frames(
-                            scenes_of(&scenes, &mesh, &halves)?,
+                            scenes_of(&scenes, &mesh, &halves, false)?,
                             &fly_over,
                             &fly_through,
                             &p,
@@ -589,7 +590,7 @@ impl Driver<'_> {
                     key(|k| &k.coverage),
                     || {
                         let inputs = coverage::CoverageInputs {
-                            scenes: scenes_of(&scenes, &mesh, &halves)?,
+                            scenes: scenes_of(&scenes, &mesh, &halves, true)?,
                             mesh: &mesh,
                             centerline: &centerline,
                             rings: &rings,
@@ -801,11 +802,13 @@ pub(crate) struct Scenes<'m> {
     seconds: f64,
 }
 
-/// The scenes in `cell`, built (and timed) there on first use.
+/// The scenes in `cell`, built (and timed) there on first use; with `walks` (the coverage stage will walk
+/// on the halves) the halves' walk tables made too.
 fn scenes_of<'c, 'm>(
     cell: &'c OnceCell<Scenes<'m>>,
     mesh: &'m SurfaceMesh,
     halves: &'m Halves,
+    walks: bool,
 ) -> Result<&'c Scenes<'m>, PipelineError> {
     if let Some(scenes) = cell.get() {
         return Ok(scenes);
@@ -813,11 +816,30 @@ fn scenes_of<'c, 'm>(
     let started = Instant::now();
     let [h1, h2] = halves.halves();
     // The whole surface has as many triangles as both halves: one core builds it while the other builds
-    // the halves (obvhs's own threads leave most of each build serial).
+    // the halves (obvhs's own threads leave most of each build serial). When the halves are done first
+    // (on the clinical phantom in two of three runs, by 0.09-0.23 s of about 0.65), that core makes what
+    // the coverage stage's walks on them need (0.025-0.06 s) while the whole is still being built: work
+    // the coverage stage would otherwise do in its busiest phase. Whichever core makes them, they are the
+    // same.
+    let whole_built = AtomicBool::new(false);
     let mut builder = SceneBuilder::new();
-    let (whole, (first, second)) =
-        rayon::join(|| Scene::new(mesh), || (builder.build(h1.mesh()), builder.build(h2.mesh())));
-    let (whole, halves) = (whole?, [first?, second?]);
+    let (whole, halves) = rayon::join(
+        || {
+            let whole = Scene::new(mesh);
+            whole_built.store(true, Ordering::Relaxed);
+            whole
+        },
+        || {
+            let halves = [builder.build(h1.mesh())?, builder.build(h2.mesh())?];
+            // Only while the other core is still building: once the whole is there, these would delay
+            // the next stage instead.
+            for half in halves.iter().take_while(|_| walks && !whole_built.load(Ordering::Relaxed)) {
+                half.prepare_walks();
+            }
+            Ok::<_, flyover_render::RenderError>(halves)
+        },
+    );
+    let (whole, halves) = (whole?, halves?);
     let seconds = started.elapsed().as_secs_f64();
     Ok(cell.get_or_init(|| Scenes { whole, halves, seconds }))
 }

@@ -380,7 +380,7 @@ impl<'m> Scene<'m> {
 
     /// The walk of [`Scene::walk_pixel`] along the `f32` ray from `o` along unit `d`.
     fn walk(&self, o: [f32; 3], d: [f32; 3], start: u32, steps: u32) -> Option<(u32, f32)> {
-        let walk = self.walk.get_or_init(|| Walk::new(self.mesh, &self.mesh_ids));
+        let walk = self.walks();
         let mut slot = *walk.slot_of.get(start as usize)?;
         for _ in 0..steps {
             let crossing = self.kernel[slot as usize].seen_from(o).crossing(d);
@@ -395,6 +395,18 @@ impl<'m> Scene<'m> {
             }
         }
         None
+    }
+
+    /// Makes what the walks step on (the mesh's adjacency, in BVH slots) now rather than on the first
+    /// walk: for a caller with a core to spare before it walks, such as the pipeline's while the whole
+    /// surface's BVH is still being built. Nothing a walk answers changes.
+    pub fn prepare_walks(&self) {
+        self.walks();
+    }
+
+    /// What the walks step on, made on the first call.
+    fn walks(&self) -> &Walk {
+        self.walk.get_or_init(|| Walk::new(self.mesh, &self.mesh_ids))
     }
 
     /// The hit in `slot` at distance `t` along unit `direction`, as reported to callers.
@@ -800,6 +812,10 @@ mod tests {
         let whole = Scene::new(&mesh).unwrap();
         let own = Scene::new(&part).unwrap();
         let on_whole = SceneBuilder::new().build_part(&whole, &part, &to_whole).unwrap();
+        // Preparing the walks of a scene that does not walk leaves it not walking; `own` walks as it
+        // would have on its first walk.
+        on_whole.prepare_walks();
+        own.prepare_walks();
         let pieces = (0..part.triangle_count())
             .filter(|&t| part.corners(t) != mesh.corners(to_whole[t] as usize))
             .count();
