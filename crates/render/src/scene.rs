@@ -138,9 +138,9 @@ impl SceneBuilder {
         // The whole tree's primitives are the whole mesh's triangles; the part's keep theirs, renamed.
         let (tree, slots) = keep_slots(&whole.bvh, |w| Some(same[w as usize]).filter(|&t| t != NO_SLOT));
         let mut kernel: Vec<KernelTriangle> = slots.iter().map(|&slot| whole.kernel[slot as usize]).collect();
-        let mut kept = vec![false; part.triangle_count()];
-        tree.primitive_indices.iter().for_each(|&t| kept[t as usize] = true);
-        let pieces = (0..part.triangle_count() as u32).filter(|&t| !kept[t as usize]);
+        // Every whole triangle sits in one leaf, so the tree kept exactly the part's triangles that are
+        // their source's `same`: the others are the pieces.
+        let pieces = (0..part.triangle_count() as u32).filter(|&t| same[to_whole[t as usize] as usize] != t);
         let (of_pieces, pieces_kernel) = self.tree_of(part, pieces);
         kernel.extend(pieces_kernel);
         let bvh = if of_pieces.primitive_indices.is_empty() { tree } else { join(&tree, &of_pieces) };
