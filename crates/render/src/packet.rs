@@ -8,7 +8,7 @@ use glam::DVec3;
 use obvhs::cwbvh::node::CwBvhNode;
 
 use crate::kernel::{CULL_SLACK, KernelTriangle, Planes, closer};
-use crate::scene::{NO_SLOT, WIDTH, child_boxes};
+use crate::scene::{CLOSED, NO_SLOT, WIDTH, child_boxes};
 use crate::view::PixelRays;
 
 /// Side of a tile, pixels.
@@ -133,10 +133,10 @@ impl Packet {
     }
 
     /// For each child of `node`: the squared distance from the origin to its box if some ray of the packet
-    /// may hit inside it nearer than `sqrt(far2)`; `None` when the box is beyond that, outside the tile's
+    /// may hit inside it nearer than `sqrt(far2)`; [`CLOSED`] when the box is beyond that, outside the tile's
     /// frustum, or the child does not exist. All eight children at once, in SIMD lanes.
     #[inline(always)]
-    pub(crate) fn reach2(&self, node: &CwBvhNode, far2: f32) -> [Option<f32>; WIDTH] {
+    pub(crate) fn reach2(&self, node: &CwBvhNode, far2: f32) -> [f32; WIDTH] {
         let (lo, hi, present) = child_boxes(node, self.origin);
         let mut d2 = [0.0f32; WIDTH];
         for axis in 0..3 {
@@ -158,7 +158,7 @@ impl Packet {
                 inside[c] &= along >= -CULL_SLACK * extent;
             }
         }
-        std::array::from_fn(|c| inside[c].then_some(d2[c]))
+        std::array::from_fn(|c| if inside[c] { d2[c] } else { CLOSED })
     }
 
     /// Tests the rays against `triangle` (in BVH slot `slot`); true if some ray's hit got closer.

@@ -28,6 +28,10 @@ pub(crate) const NO_SLOT: u32 = u32::MAX;
 /// Children of a CWBVH node.
 pub(crate) const WIDTH: usize = 8;
 
+/// The nearness of a child a traversal does not open. Infinitely far: a box that only a ray going on
+/// forever would reach holds no hit, so no child that could hold one is ever taken for closed.
+pub(crate) const CLOSED: f32 = f32::INFINITY;
+
 /// Work waiting on a traversal's stack: a node (`count == 0`) or a leaf's triangles (slots
 /// `first .. first + count`), and how near its box is — for packets the squared distance from the
 /// camera, for single rays the entry distance along the ray — to skip it once a nearer hit is known.
@@ -427,6 +431,27 @@ impl<'m> Scene<'m> {
         stack: &mut Vec<Pending>,
     ) -> (f32, u32) {
         let inv = d.map(|c| 1.0 / c);
+        // Almost every ray: no component zero (or subnormal), so no slab distance can be NaN. The others
+        // keep the careful test, although a ray along a face of a padded box (the only case where the two
+        // differ) can reach no triangle in it.
+        if inv.iter().all(|c| c.is_finite()) {
+            self.traverse::<true>(o, d, inv, max_t, stop, stack)
+        } else {
+            self.traverse::<false>(o, d, inv, max_t, stop, stack)
+        }
+    }
+
+    /// [`Scene::trace_ray`] with `inv = 1 / d`, all finite if `FINITE` (see [`slabs`]).
+    #[inline(always)]
+    fn traverse<const FINITE: bool>(
+        &self,
+        o: [f32; 3],
+        d: [f32; 3],
+        inv: [f32; 3],
+        max_t: f32,
+        stop: Stop,
+        stack: &mut Vec<Pending>,
+    ) -> (f32, u32) {
         let (mut best_t, mut best_slot) = (max_t, NO_SLOT);
         stack.clear();
         stack.push(Pending { first: 0, count: 0, near: 0.0 });
@@ -450,7 +475,7 @@ impl<'m> Scene<'m> {
             }
             let node = &self.bvh.nodes[next.first as usize];
             let (lo, hi, present) = child_boxes(node, o);
-            push_children(stack, node, slabs(&lo, &hi, present, inv, best_t * (1.0 + CULL_SLACK)));
+            push_children(stack, node, slabs::<FINITE>(&lo, &hi, present, inv, best_t * (1.0 + CULL_SLACK)));
         }
         (best_t, best_slot)
     }
@@ -542,14 +567,16 @@ fn ray_of(origin: DVec3, direction: DVec3) -> Option<([f32; 3], [f32; 3])> {
     o.iter().chain(&d).all(|c| c.is_finite()).then_some((o, d))
 }
 
-/// Pushes the children of `node` that were not culled (those with a nearness), farthest first so that
+/// Pushes the children of `node` that were not culled (those not [`CLOSED`]), farthest first so that
 /// the nearest is popped first.
 #[inline(always)]
-fn push_children(stack: &mut Vec<Pending>, node: &CwBvhNode, nearness: [Option<f32>; WIDTH]) {
+fn push_children(stack: &mut Vec<Pending>, node: &CwBvhNode, nearness: [f32; WIDTH]) {
     let mut children = [Pending { first: 0, count: 0, near: 0.0 }; WIDTH];
     let mut found = 0;
     for (child, near) in nearness.into_iter().enumerate() {
-        let Some(near) = near else { continue };
+        if near == CLOSED {
+            continue;
+        }
         let (first, count) = if node.is_leaf(child) {
             node.child_primitives(child)
         } else {
@@ -569,31 +596,33 @@ fn push_children(stack: &mut Vec<Pending>, node: &CwBvhNode, nearness: [Option<f
 
 /// Per child box `[lo, hi]` (given relative to the ray's origin, as [`child_boxes`] gives them): the
 /// entry distance of the ray `t·d` (`inv = 1/d`, infinite where `d` is 0) if the child is present and
-/// the ray enters it before `limit`. The exit distance is widened by a few ulps so that rounding never
-/// loses a grazed box. All eight children at once, branch-free, so that it compiles to SIMD.
+/// the ray enters it before `limit`, else [`CLOSED`]. The exit distance is widened by a few ulps so that
+/// rounding never loses a grazed box. All eight children at once, branch-free, so that it compiles to
+/// SIMD. `FINITE` says that every `inv` is finite, so that no distance can be NaN and the test for it
+/// can go: a tenth of a single ray's work.
 #[inline(always)]
-fn slabs(
+fn slabs<const FINITE: bool>(
     lo: &[[f32; WIDTH]; 3],
     hi: &[[f32; WIDTH]; 3],
     present: [bool; WIDTH],
     inv: [f32; 3],
     limit: f32,
-) -> [Option<f32>; WIDTH] {
+) -> [f32; WIDTH] {
     let (mut near, mut far) = ([0.0f32; WIDTH], [f32::INFINITY; WIDTH]);
     for axis in 0..3 {
         for c in 0..WIDTH {
             let (t0, t1) = (lo[axis][c] * inv[axis], hi[axis][c] * inv[axis]);
             // 0 · ∞ (NaN): the ray runs in the plane of one of the box's faces, which bounds nothing
             // along it.
-            let bounds = !(t0.is_nan() | t1.is_nan());
+            let bounds = FINITE || !(t0.is_nan() | t1.is_nan());
             let (enter, exit) = if t0 < t1 { (t0, t1) } else { (t1, t0) };
             near[c] = if bounds & (enter > near[c]) { enter } else { near[c] };
             far[c] = if bounds & (exit < far[c]) { exit } else { far[c] };
         }
     }
     std::array::from_fn(|c| {
-        (present[c] & (near[c] <= far[c] * (1.0 + 4.0 * f32::EPSILON)) & (near[c] <= limit))
-            .then_some(near[c])
+        let open = present[c] & (near[c] <= far[c] * (1.0 + 4.0 * f32::EPSILON)) & (near[c] <= limit);
+        if open { near[c] } else { CLOSED }
     })
 }
 
@@ -634,13 +663,17 @@ pub(crate) fn child_boxes(
 mod tests {
     use super::*;
 
-    /// [`slabs`] for one box, in child 3 of a node whose other children are absent.
+    /// [`slabs`] for one box, in child 3 of a node whose other children are absent; the same by the
+    /// shortcut for finite inverses wherever they are.
     fn slab(lo: [f32; 3], hi: [f32; 3], inv: [f32; 3], limit: f32) -> Option<f32> {
         let spread = |corner: [f32; 3]| corner.map(|x| [x; WIDTH]);
         let present = std::array::from_fn(|c| c == 3);
-        let entries = slabs(&spread(lo), &spread(hi), present, inv, limit);
-        assert!(entries.iter().enumerate().all(|(c, e)| c == 3 || e.is_none()));
-        entries[3]
+        let entries = slabs::<false>(&spread(lo), &spread(hi), present, inv, limit);
+        if inv.iter().all(|c| c.is_finite()) {
+            assert_eq!(slabs::<true>(&spread(lo), &spread(hi), present, inv, limit), entries);
+        }
+        assert!(entries.iter().enumerate().all(|(c, &e)| c == 3 || e == CLOSED));
+        (entries[3] != CLOSED).then_some(entries[3])
     }
 
     #[test]
@@ -655,6 +688,14 @@ mod tests {
         // The ray runs in the plane x = 0 of the box's face, from 3 mm below it.
         let face = ([0.0, 3.0, -1.0], [1.0, 4.0, 1.0]);
         assert_eq!(slab(face.0, face.1, inv([0.0, 1.0, 0.0]), f32::INFINITY), Some(3.0));
+        assert_eq!(slab(face.0, face.1, inv([-0.0, 1.0, 0.0]), f32::INFINITY), Some(3.0), "from −0");
+        let (lo, hi) = ([3.0, 0.0, -1.0], [6.0, 8.0, 1.0]);
+        assert_eq!(slab(lo, hi, inv([0.6, 0.8, 0.0]), f32::INFINITY), Some(5.0), "along z = 0");
+        assert_eq!(slab(lo, hi, inv([0.6, 0.8, 0.01]), f32::INFINITY), Some(5.0), "every inverse finite");
+        assert_eq!(slab(lo, hi, inv([0.6, 0.8, 0.01]), 4.0), None, "beyond the limit, every inverse finite");
+        // Parallel to the slab 1 ≤ x ≤ 2, outside it.
+        let aside = ([1.0, 3.0, -1.0], [2.0, 4.0, 1.0]);
+        assert_eq!(slab(aside.0, aside.1, inv([0.0, 1.0, 0.0]), f32::INFINITY), None, "beside");
     }
 
     /// A welded, wavy height field `z = f(x, y)` over `n × n` vertices 1 mm apart, its lumen side up.
