@@ -1,6 +1,7 @@
 //! `collapse`: a binary BVH (obvhs's `Bvh2`, one triangle a leaf) turned into the compressed 8-wide BVH
 //! the traversals walk — the same tree obvhs's `bvh2_to_cwbvh` makes, in about 60 % of its time and an
-//! eighth of its memory; and the two edits a part's scene makes to a wide tree (`keep_slots`, `join`).
+//! eighth of its memory, with its boxes grown by what the kernel's hits reach past a triangle; and the
+//! two edits a part's scene makes to a wide tree (`keep_slots`, `join`).
 //!
 //! The wide tree comes from the cost model of Ylitie, Karras and Laine, "Efficient Incoherent Ray
 //! Traversal on GPUs Through Compressed Wide BVHs" (HPG 2017): per binary node and per slot budget
@@ -12,8 +13,10 @@
 //! obvhs keeps the choices in a table of 8-byte cells, seven per binary node: 135 MB for the clinical
 //! phantom's 2.4 million nodes, allocated, cleared and read back at random. Here the costs live on a
 //! stack only while a node's parent needs them and each choice takes one byte: 17 MB, most of it never
-//! touched. The choices, their ties and their rounding are obvhs's, so the tree is too, bit for bit
-//! (`tests::the_tree_is_obvhs_s`, and a harness on the clinical surface). There it takes 0.12–0.15 s
+//! touched. The choices, their ties and their rounding are obvhs's, so the tree is too, bit for bit but
+//! for the boxes (`tests::the_tree_is_obvhs_s`, and a harness on the clinical surface). Each box is
+//! stored grown (`padded`) so that no traversal has to grow it at each node it opens, which took a
+//! tenth of a single ray's instructions. There it takes 0.12–0.15 s
 //! against obvhs's 0.21–0.23 s. Most of what is left waits on memory: a depth-first walk reads PLOC's
 //! nodes in an order their layout does not follow.
 
@@ -21,6 +24,8 @@ use obvhs::aabb::Aabb;
 use obvhs::bvh2::{Bvh2, node::Bvh2Node};
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::node::CwBvhNode;
+
+use crate::kernel::EDGE_MARGIN;
 
 /// Slot budgets a choice is made for: the subtree spread over at most `i + 1` slots, `i` in `0..BUDGETS`.
 /// Budget 0 (one slot) is the subtree's own: a leaf, or a wide node of its own.
@@ -90,7 +95,7 @@ struct Choices<'b> {
 /// The compressed 8-wide BVH of `bvh2`, whose leaves hold one primitive each (as obvhs's PLOC builds
 /// them), with at most `max_leaf` (1 to 3) primitives a wide leaf and the children of each wide node in
 /// the order the cost model lists them. The same tree as obvhs's `bvh2_to_cwbvh(bvh2, max_leaf, false,
-/// false)`.
+/// false)`, every box [`padded`].
 pub(crate) fn collapse(bvh2: &Bvh2, max_leaf: u32) -> CwBvh {
     let Some(root) = bvh2.nodes.first() else {
         return CwBvh::default();
@@ -302,11 +307,10 @@ fn inner_meta(i: usize) -> u8 {
 }
 
 /// A wide node over the box `(lo, hi)` with the boxes of its children, in slot order, quantised in it;
-/// its masks, metadata and offsets left for the caller.
-fn quantised(
-    (lo, hi): ([f32; 3], [f32; 3]),
-    children: impl Iterator<Item = ([f32; 3], [f32; 3])>,
-) -> CwBvhNode {
+/// its masks, metadata and offsets left for the caller. Every box is [`padded`] first, the node's as its
+/// children's, so that the node's holds theirs.
+fn quantised(node: ([f32; 3], [f32; 3]), children: impl Iterator<Item = ([f32; 3], [f32; 3])>) -> CwBvhNode {
+    let (lo, hi) = padded(node);
     // Per axis the smallest power of two, as obvhs rounds it, that spans the box in 255 steps.
     let scale = std::array::from_fn::<f32, 3, _>(|a| {
         ((hi[a] - lo[a]).max(1e-20) * (1.0 / QUANTA)).log2().ceil().exp2()
@@ -314,7 +318,7 @@ fn quantised(
     let mut node =
         CwBvhNode { p: lo.into(), e: scale.map(|s| (s.to_bits() >> 23) as u8), ..CwBvhNode::default() };
     let inverse = scale.map(|s| 1.0 / s);
-    for (i, (clo, chi)) in children.enumerate() {
+    for (i, (clo, chi)) in children.map(padded).enumerate() {
         let quantise = |v: f32, a: usize, up: bool| steps((v - lo[a]) * inverse[a], up);
         node.child_min_x[i] = quantise(clo[0], 0, false);
         node.child_min_y[i] = quantise(clo[1], 1, false);
@@ -324,6 +328,17 @@ fn quantised(
         node.child_max_z[i] = quantise(chi[2], 2, true);
     }
     node
+}
+
+/// `(lo, hi)` grown on every side by twice [`EDGE_MARGIN`] of its size (the sum of its sides), rounded
+/// outwards: a triangle's hits reach up to [`EDGE_MARGIN`] of its edges past it, so a ray that misses
+/// the grown box of a leaf misses its triangles, rounding included. Grown here, once, rather than by
+/// every traversal at every node it opens; a part's kept tree keeps the whole tree's boxes, which still
+/// hold its triangles.
+fn padded((lo, hi): ([f32; 3], [f32; 3])) -> ([f32; 3], [f32; 3]) {
+    let size: f32 = (0..3).map(|a| hi[a] - lo[a]).sum();
+    let pad = 2.0 * EDGE_MARGIN * size;
+    (lo.map(|v| (v - pad).next_down()), hi.map(|v| (v + pad).next_up()))
 }
 
 /// `first` and `second` as the two inner children of a new root: one tree holding the primitives of
@@ -498,10 +513,69 @@ mod tests {
         }
     }
 
-    /// The collapse gives exactly obvhs's tree: the same nodes (boxes, exponents, masks, child and
-    /// primitive offsets) and the same primitive order, for a ball's marching-cubes surface, a soup of
-    /// triangles of many sizes, a flat grid, and trees of one to four triangles (a root that is a leaf,
-    /// a root whose three triangles fit one wide leaf), at every leaf size.
+    /// Every child's box in `bvh` holds each triangle under it grown by the reach of the kernel's hits
+    /// past it (twice [`EDGE_MARGIN`] of the sum of its sides).
+    fn holds_its_triangles(bvh: &CwBvh, triangles: &[Triangle], name: &str) {
+        let mut todo = vec![0usize];
+        let mut slots = Vec::new();
+        while let Some(n) = todo.pop() {
+            let node = &bvh.nodes[n];
+            for c in (0..8).filter(|&c| node.child_meta[c] != 0) {
+                slots.clear();
+                slots_under(bvh, n, c, &mut slots);
+                let (lo, hi) = decoded(node, c);
+                for &slot in &slots {
+                    let t = &triangles[bvh.primitive_indices[slot as usize] as usize];
+                    let corners = [t.v0, t.v1, t.v2].map(|v| v.to_array().map(f64::from));
+                    let (t_lo, t_hi): ([f64; 3], [f64; 3]) = (
+                        std::array::from_fn(|a| corners.iter().map(|v| v[a]).fold(f64::MAX, f64::min)),
+                        std::array::from_fn(|a| corners.iter().map(|v| v[a]).fold(f64::MIN, f64::max)),
+                    );
+                    let reach = 2.0 * f64::from(EDGE_MARGIN) * (0..3).map(|a| t_hi[a] - t_lo[a]).sum::<f64>();
+                    let held = (0..3).all(|a| lo[a] <= t_lo[a] - reach && t_hi[a] + reach <= hi[a]);
+                    assert!(held, "{name}: node {n} child {c}, slot {slot}");
+                }
+                if !node.is_leaf(c) {
+                    todo.push(node.child_node_index(c) as usize);
+                }
+            }
+        }
+    }
+
+    /// The slots of every triangle under child `c` of node `n`.
+    fn slots_under(bvh: &CwBvh, n: usize, c: usize, slots: &mut Vec<u32>) {
+        let node = &bvh.nodes[n];
+        if node.is_leaf(c) {
+            let (first, count) = node.child_primitives(c);
+            slots.extend(first..first + count);
+            return;
+        }
+        let inner = node.child_node_index(c) as usize;
+        for cc in (0..8).filter(|&cc| bvh.nodes[inner].child_meta[cc] != 0) {
+            slots_under(bvh, inner, cc, slots);
+        }
+    }
+
+    /// A child's box as a node stores it, in `f64`: `p + 2^e · q` per axis.
+    fn decoded(node: &CwBvhNode, c: usize) -> ([f64; 3], [f64; 3]) {
+        let at = |a: usize, q: [[u8; 8]; 3]| {
+            let scale = f64::from(f32::from_bits(u32::from(node.e[a]) << 23));
+            f64::from(node.p[a]) + scale * f64::from(q[a][c])
+        };
+        let (q_lo, q_hi) = (
+            [node.child_min_x, node.child_min_y, node.child_min_z],
+            [node.child_max_x, node.child_max_y, node.child_max_z],
+        );
+        (std::array::from_fn(|a| at(a, q_lo)), std::array::from_fn(|a| at(a, q_hi)))
+    }
+
+    /// The collapse gives obvhs's tree, its boxes grown: the same nodes (masks, metadata, child and
+    /// primitive offsets) and the same primitive order, every child's box holding its triangles with the
+    /// kernel's reach around them (obvhs's boxes hold the bare triangles, on a grid from the bare node
+    /// box), for a ball's
+    /// marching-cubes surface, a soup of triangles of many sizes, a flat grid, and trees of one to four
+    /// triangles (a root that is a leaf, a root whose three triangles fit one wide leaf), at every leaf
+    /// size.
     #[test]
     fn the_tree_is_obvhs_s() {
         let ball = ball();
@@ -522,9 +596,13 @@ mod tests {
                 let ours = collapse(&bvh2, max_leaf);
                 let theirs = bvh2_to_cwbvh(&bvh2, max_leaf, false, false);
                 assert_eq!(ours.nodes.len(), theirs.nodes.len(), "{name}, {max_leaf} a leaf");
-                let differ = ours.nodes.iter().zip(&theirs.nodes).position(|(a, b)| a != b);
+                let structure =
+                    |n: &CwBvhNode| (n.imask, n.child_meta, n.child_base_idx, n.primitive_base_idx);
+                let differ =
+                    ours.nodes.iter().zip(&theirs.nodes).position(|(a, b)| structure(a) != structure(b));
                 assert_eq!(differ, None, "{name}, {max_leaf} a leaf: first differing node");
                 assert_eq!(ours.primitive_indices, theirs.primitive_indices, "{name}, {max_leaf} a leaf");
+                holds_its_triangles(&ours, triangles, name);
                 assert_eq!(ours.total_aabb, theirs.total_aabb, "{name}");
                 assert!(ours.exact_node_aabbs.is_none() && !ours.uses_spatial_splits);
             }

@@ -18,7 +18,7 @@ use obvhs::triangle::Triangle;
 use rayon::prelude::*;
 
 use crate::collapse::{collapse, join, keep_slots};
-use crate::kernel::{CULL_SLACK, EDGE_MARGIN, KernelTriangle, closer};
+use crate::kernel::{CULL_SLACK, KernelTriangle, closer};
 use crate::packet::Packet;
 use crate::{Hit, PixelRays, RenderError};
 
@@ -269,8 +269,9 @@ impl<'m> Scene<'m> {
     /// traversal stack, which the regular staircase surface of a straight, axis-aligned tube exceeds
     /// (`tests/degenerate.rs` in the pipeline), while our traversal keeps its stack in a `Vec` and takes
     /// any depth), collapsed to an 8-wide compressed BVH with up to three triangles a leaf by our own
-    /// `collapse`, which gives obvhs's tree in less time and memory (0.12–0.15 s instead of 0.21–0.23 s
-    /// for the clinical surface's 1.2 million triangles, and 17 MB of decisions instead of 135 MB). No
+    /// `collapse`, which gives obvhs's tree (its boxes grown by the kernel's reach past a triangle) in
+    /// less time and memory (0.12–0.15 s instead of 0.21–0.23 s for the clinical surface's 1.2 million
+    /// triangles, and 17 MB of decisions instead of 135 MB). No
     /// spatial splits: every triangle sits in exactly one leaf, so slot → id is a plain lookup. Children
     /// are not put in obvhs's per-octant order: our traversal sorts each node's children by their distance
     /// along the ray (or the packet's) itself. Deterministic: the same mesh gives the same hierarchy.
@@ -627,8 +628,8 @@ fn slabs<const FINITE: bool>(
 }
 
 /// The box of each child of `node` relative to `origin`, as `(lo, hi)` arrays per axis, and which
-/// children exist. Decoded as obvhs stores them (`p + 2^e · q` per axis with byte-quantised `q`) and
-/// padded by [`EDGE_MARGIN`] of their size, because the kernel's hits reach that far past a triangle.
+/// children exist. Decoded as obvhs stores them (`p + 2^e · q` per axis with byte-quantised `q`); the
+/// collapse stored them grown by what the kernel's hits reach past a triangle (`collapse::padded`).
 #[inline(always)]
 pub(crate) fn child_boxes(
     node: &CwBvhNode,
@@ -639,20 +640,12 @@ pub(crate) fn child_boxes(
     let q_hi = [node.child_max_x, node.child_max_y, node.child_max_z];
     let mut lo = [[0.0; WIDTH]; 3];
     let mut hi = [[0.0; WIDTH]; 3];
-    let mut size = [0.0f32; WIDTH];
     for axis in 0..3 {
         let scale = f32::from_bits(u32::from(node.e[axis]) << 23);
         let base = p[axis] - origin[axis];
         for c in 0..WIDTH {
             lo[axis][c] = base + scale * f32::from(q_lo[axis][c]);
             hi[axis][c] = base + scale * f32::from(q_hi[axis][c]);
-            size[c] += hi[axis][c] - lo[axis][c];
-        }
-    }
-    for axis in 0..3 {
-        for c in 0..WIDTH {
-            lo[axis][c] -= 2.0 * EDGE_MARGIN * size[c];
-            hi[axis][c] += 2.0 * EDGE_MARGIN * size[c];
         }
     }
     (lo, hi, node.child_meta.map(|m| m != 0))
@@ -662,6 +655,7 @@ pub(crate) fn child_boxes(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::kernel::EDGE_MARGIN;
 
     /// [`slabs`] for one box, in child 3 of a node whose other children are absent; the same by the
     /// shortcut for finite inverses wherever they are.
@@ -958,6 +952,7 @@ mod tests {
         assert_ne!(scene.mesh_ids, sorted, "the remapping is exercised");
     }
 
+    /// Every leaf's box holds its triangles with the kernel's reach past their edges around them.
     #[test]
     fn decoded_child_boxes_hold_their_triangles() {
         let mut positions = Vec::new();
@@ -977,10 +972,20 @@ mod tests {
                 let (first, count) = node.child_primitives(c);
                 for slot in first..first + count {
                     let id = scene.mesh_ids[slot as usize] as usize;
-                    for v in &positions[3 * id..3 * id + 3] {
+                    let corners = &positions[3 * id..3 * id + 3];
+                    // The reach of the kernel's hits past the triangle, which the boxes must hold too.
+                    let extent = |axis: usize| {
+                        let along = corners.iter().map(|v| v[axis]);
+                        along.clone().fold(f32::MIN, f32::max) - along.fold(f32::MAX, f32::min)
+                    };
+                    let reach = 2.0 * EDGE_MARGIN * (0..3).map(extent).sum::<f32>();
+                    for v in corners {
                         for axis in 0..3 {
                             let rel = v[axis] - origin[axis];
-                            assert!(lo[axis][c] <= rel && rel <= hi[axis][c], "triangle {id} axis {axis}");
+                            assert!(
+                                lo[axis][c] <= rel - reach && rel + reach <= hi[axis][c],
+                                "triangle {id} axis {axis}"
+                            );
                         }
                     }
                     seen += 1;
