@@ -330,15 +330,18 @@ fn quantised(node: ([f32; 3], [f32; 3]), children: impl Iterator<Item = ([f32; 3
     node
 }
 
-/// `(lo, hi)` grown on every side by twice [`EDGE_MARGIN`] of its size (the sum of its sides), rounded
-/// outwards: a triangle's hits reach up to [`EDGE_MARGIN`] of its edges past it, so a ray that misses
-/// the grown box of a leaf misses its triangles, rounding included. Grown here, once, rather than by
-/// every traversal at every node it opens; a part's kept tree keeps the whole tree's boxes, which still
-/// hold its triangles.
+/// `(lo, hi)` grown on every side by at least twice [`EDGE_MARGIN`] of its size (the sum of its
+/// sides): a triangle's hits reach up to [`EDGE_MARGIN`] of its edges past it, so a ray that misses the
+/// grown box of a leaf misses its triangles, rounding included. Grown here, once, rather than by every
+/// traversal at every node it opens; a part's kept tree keeps the whole tree's boxes, which still hold
+/// its triangles.
 fn padded((lo, hi): ([f32; 3], [f32; 3])) -> ([f32; 3], [f32; 3]) {
     let size: f32 = (0..3).map(|a| hi[a] - lo[a]).sum();
     let pad = 2.0 * EDGE_MARGIN * size;
-    (lo.map(|v| (v - pad).next_down()), hi.map(|v| (v + pad).next_up()))
+    // Each coordinate also moves by a unit of its last place, more than the subtraction's rounding can
+    // take back (cheaper than rounding each one outwards, in the build's busiest loop).
+    let grown = |v: f32| pad + v.abs() * f32::EPSILON;
+    (lo.map(|v| v - grown(v)), hi.map(|v| v + grown(v)))
 }
 
 /// `first` and `second` as the two inner children of a new root: one tree holding the primitives of
