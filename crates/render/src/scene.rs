@@ -42,6 +42,19 @@ pub(crate) struct Pending {
     near: f32,
 }
 
+impl Pending {
+    /// Child `child` of `node`, at nearness `near`: a node, or a leaf's triangles.
+    #[inline(always)]
+    fn child(node: &CwBvhNode, child: usize, near: f32) -> Self {
+        let (first, count) = if node.is_leaf(child) {
+            node.child_primitives(child)
+        } else {
+            (node.child_node_index(child), 0)
+        };
+        Self { first, count, near }
+    }
+}
+
 /// A [`SurfaceMesh`] with its bounding volume hierarchy, built once per mesh and shared by every view.
 ///
 /// obvhs reorders primitives while building and addresses them by BVH slot; the scene keeps the triangles
@@ -435,22 +448,25 @@ impl<'m> Scene<'m> {
         // Almost every ray: no component zero (or subnormal), so no slab distance can be NaN. The others
         // keep the careful test, although a ray along a face of a padded box (the only case where the two
         // differ) can reach no triangle in it.
-        if inv.iter().all(|c| c.is_finite()) {
-            self.traverse::<true>(o, d, inv, max_t, stop, stack)
-        } else {
-            self.traverse::<false>(o, d, inv, max_t, stop, stack)
+        match (inv.iter().all(|c| c.is_finite()), stop) {
+            (true, Stop::AtNearest) => self.traverse::<true, false>(o, d, inv, max_t, stack),
+            (true, Stop::AtFirst) => self.traverse::<true, true>(o, d, inv, max_t, stack),
+            (false, Stop::AtNearest) => self.traverse::<false, false>(o, d, inv, max_t, stack),
+            (false, Stop::AtFirst) => self.traverse::<false, true>(o, d, inv, max_t, stack),
         }
     }
 
-    /// [`Scene::trace_ray`] with `inv = 1 / d`, all finite if `FINITE` (see [`slabs`]).
+    /// [`Scene::trace_ray`] with `inv = 1 / d`, all finite if `FINITE` (see [`slabs`]), stopping at the
+    /// first hit if `AT_FIRST`. An occlusion query opens a node's children in slot order rather than
+    /// nearest first: a ray that meets nothing opens every box on its way whatever the order, and one that
+    /// meets something stops at its first hit anyway; sorted, its queries took 15 % more instructions.
     #[inline(always)]
-    fn traverse<const FINITE: bool>(
+    fn traverse<const FINITE: bool, const AT_FIRST: bool>(
         &self,
         o: [f32; 3],
         d: [f32; 3],
         inv: [f32; 3],
         max_t: f32,
-        stop: Stop,
         stack: &mut Vec<Pending>,
     ) -> (f32, u32) {
         let (mut best_t, mut best_slot) = (max_t, NO_SLOT);
@@ -469,14 +485,19 @@ impl<'m> Scene<'m> {
                         (best_t, best_slot) = (t, slot);
                     }
                 }
-                if stop == Stop::AtFirst && best_slot != NO_SLOT {
+                if AT_FIRST && best_slot != NO_SLOT {
                     break;
                 }
                 continue;
             }
             let node = &self.bvh.nodes[next.first as usize];
             let (lo, hi, present) = child_boxes(node, o);
-            push_children(stack, node, slabs::<FINITE>(&lo, &hi, present, inv, best_t * (1.0 + CULL_SLACK)));
+            let entries = slabs::<FINITE>(&lo, &hi, present, inv, best_t * (1.0 + CULL_SLACK));
+            if AT_FIRST {
+                push_open(stack, node, entries);
+            } else {
+                push_children(stack, node, entries);
+            }
         }
         (best_t, best_slot)
     }
@@ -578,21 +599,26 @@ fn push_children(stack: &mut Vec<Pending>, node: &CwBvhNode, nearness: [f32; WID
         if near == CLOSED {
             continue;
         }
-        let (first, count) = if node.is_leaf(child) {
-            node.child_primitives(child)
-        } else {
-            (node.child_node_index(child), 0)
-        };
         // Insertion by distance, farthest first.
         let mut at = found;
         while at > 0 && children[at - 1].near < near {
             children[at] = children[at - 1];
             at -= 1;
         }
-        children[at] = Pending { first, count, near };
+        children[at] = Pending::child(node, child, near);
         found += 1;
     }
     stack.extend_from_slice(&children[..found]);
+}
+
+/// Pushes the children of `node` that were not culled, in slot order.
+#[inline(always)]
+fn push_open(stack: &mut Vec<Pending>, node: &CwBvhNode, nearness: [f32; WIDTH]) {
+    for (child, near) in nearness.into_iter().enumerate() {
+        if near != CLOSED {
+            stack.push(Pending::child(node, child, near));
+        }
+    }
 }
 
 /// Per child box `[lo, hi]` (given relative to the ray's origin, as [`child_boxes`] gives them): the
