@@ -14,11 +14,11 @@
 //! phantom's 2.4 million nodes, allocated, cleared and read back at random. Here the costs live on a
 //! stack only while a node's parent needs them and each choice takes one byte: 17 MB, most of it never
 //! touched. The choices, their ties and their rounding are obvhs's, so the tree is too, bit for bit but
-//! for the boxes (`tests::the_tree_is_obvhs_s`, and a harness on the clinical surface). Each box is
-//! stored grown (`padded`) so that no traversal has to grow it at each node it opens, which took a
-//! tenth of a single ray's instructions. There it takes 0.12–0.15 s
-//! against obvhs's 0.21–0.23 s. Most of what is left waits on memory: a depth-first walk reads PLOC's
-//! nodes in an order their layout does not follow.
+//! for the boxes (`tests::the_tree_is_obvhs_s`, and a harness on the clinical surface). On that surface
+//! it takes 0.12–0.15 s against obvhs's 0.21–0.23 s. Most of what is left waits on memory: a depth-first
+//! walk reads PLOC's nodes in an order their layout does not follow. Each box is stored grown
+//! (`padded`), so that no traversal grows it at each node it opens, which took a twentieth of a single
+//! ray's instructions.
 
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::{Bvh2, node::Bvh2Node};
@@ -575,10 +575,9 @@ mod tests {
     /// The collapse gives obvhs's tree, its boxes grown: the same nodes (masks, metadata, child and
     /// primitive offsets) and the same primitive order, every child's box holding its triangles with the
     /// kernel's reach around them (obvhs's boxes hold the bare triangles, on a grid from the bare node
-    /// box), for a ball's
-    /// marching-cubes surface, a soup of triangles of many sizes, a flat grid, and trees of one to four
-    /// triangles (a root that is a leaf, a root whose three triangles fit one wide leaf), at every leaf
-    /// size.
+    /// box). For a ball's marching-cubes surface, a soup of triangles of many sizes, a flat grid, and
+    /// trees of one to four triangles (a root that is a leaf, a root whose three triangles fit one wide
+    /// leaf), at every leaf size.
     #[test]
     fn the_tree_is_obvhs_s() {
         let ball = ball();

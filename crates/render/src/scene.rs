@@ -284,10 +284,10 @@ impl<'m> Scene<'m> {
     /// any depth), collapsed to an 8-wide compressed BVH with up to three triangles a leaf by our own
     /// `collapse`, which gives obvhs's tree (its boxes grown by the kernel's reach past a triangle) in
     /// less time and memory (0.12–0.15 s instead of 0.21–0.23 s for the clinical surface's 1.2 million
-    /// triangles, and 17 MB of decisions instead of 135 MB). No
-    /// spatial splits: every triangle sits in exactly one leaf, so slot → id is a plain lookup. Children
-    /// are not put in obvhs's per-octant order: our traversal sorts each node's children by their distance
-    /// along the ray (or the packet's) itself. Deterministic: the same mesh gives the same hierarchy.
+    /// triangles, and 17 MB of decisions instead of 135 MB). No spatial splits: every triangle sits in
+    /// exactly one leaf, so slot → id is a plain lookup. Children are not put in obvhs's per-octant
+    /// order: our traversal sorts each node's children by their distance along the ray (or the packet's)
+    /// itself, when it looks for the nearest hit. Deterministic: the same mesh gives the same hierarchy.
     /// A [`SceneBuilder`] builds the same, reusing its buffers from one build to the next.
     pub fn new(mesh: &'m SurfaceMesh) -> Result<Self, RenderError> {
         SceneBuilder::new().build(mesh)
@@ -626,7 +626,7 @@ fn push_open(stack: &mut Vec<Pending>, node: &CwBvhNode, nearness: [f32; WIDTH])
 /// the ray enters it before `limit`, else [`CLOSED`]. The exit distance is widened by a few ulps so that
 /// rounding never loses a grazed box. All eight children at once, branch-free, so that it compiles to
 /// SIMD. `FINITE` says that every `inv` is finite, so that no distance can be NaN and the test for it
-/// can go: a tenth of a single ray's work.
+/// can go: about 9 % of a single ray's instructions.
 #[inline(always)]
 fn slabs<const FINITE: bool>(
     lo: &[[f32; WIDTH]; 3],
