@@ -66,14 +66,22 @@ impl<'a> Pass<'a> {
 
 /// A pass tied to the whole surface: which of the pass's triangles holds each whole-surface sample, the
 /// pass triangles' unit normals, and per cluster of the sample grid the cone of its samples' normals.
+///
+/// The triangles that hold samples are numbered by slots, in the order the sample grid first meets
+/// them, and their normals kept in slot order. A scan reads the samples in the grid's order, a
+/// cluster of neighbours at a time, so it reads their normals nearly in sequence too; in the mesh's own
+/// order (marching cubes' slabs) the neighbours' normals lay megabytes apart, and on the clinical
+/// phantom the scans spent a fifth of their time waiting for them.
 #[derive(Clone, Debug)]
 pub(crate) struct PassIndex {
     /// Per whole-surface sample, in the order of the sample grid (a scan reads them in sequence): the
-    /// pass triangle holding it, or [`NOT_IN_PASS`].
-    owner: Vec<u32>,
-    /// Per pass triangle, its unit normal (zero for a degenerate one): kept per triangle rather than per
-    /// sample, which for a half is a third of the memory (its triangles, against every sample of the
-    /// whole surface).
+    /// slot of the pass triangle holding it, or [`NOT_IN_PASS`].
+    slot: Vec<u32>,
+    /// Per slot, the pass triangle.
+    triangle: Vec<u32>,
+    /// Per slot, the triangle's unit normal (zero for a degenerate one): kept per triangle rather than
+    /// per sample, which for a half is a third of the memory (its triangles, against every sample of
+    /// the whole surface).
     unit: Vec<DVec3>,
     /// Per cluster of the surface's sample grid, the normals of its samples in the pass (those of
     /// degenerate triangles, zero, left out); `None` when it has none.
@@ -138,22 +146,21 @@ impl PassIndex {
 
     /// The index of a pass over `mesh` whose triangle `owner[s]` holds sample `s` of `grid`.
     fn of_owners(grid: &PointGrid, mesh: &SurfaceMesh, owner: &[u32]) -> Self {
-        let unit: Vec<DVec3> = (0..mesh.triangle_count())
-            .into_par_iter()
-            .map(|t| mesh.face_area_vector(t).normalize_or_zero())
-            .collect();
-        // Both in the grid's order from here on.
+        // In the grid's order from here on.
         let owner: Vec<u32> = grid.ids().par_iter().map(|&s| owner[s as usize]).collect();
+        let (slot, triangle) = slots_in_order(&owner, mesh.triangle_count());
+        let unit: Vec<DVec3> =
+            triangle.par_iter().map(|&t| mesh.face_area_vector(t as usize).normalize_or_zero()).collect();
         let cones = (0..grid.cluster_count())
             .into_par_iter()
             .map(|k| {
                 let cluster = grid.cluster(k);
                 let at = cluster.first..cluster.first + cluster.ids.len();
-                let of_pass = at.filter(|&g| owner[g] != NOT_IN_PASS).map(|g| unit[owner[g] as usize]);
+                let of_pass = at.filter(|&g| slot[g] != NOT_IN_PASS).map(|g| unit[slot[g] as usize]);
                 NormalCone::around(of_pass.filter(|n| *n != DVec3::ZERO))
             })
             .collect();
-        Self { owner, unit, cones }
+        Self { slot, triangle, unit, cones }
     }
 
     /// The cone of the normals of cluster `k`'s samples in the pass (degenerate triangles' left out), or
@@ -162,17 +169,45 @@ impl PassIndex {
         self.cones[k]
     }
 
-    /// The pass triangle holding the sample at position `g` of the sample grid's order, or
+    /// The slot of the pass triangle holding the sample at position `g` of the sample grid's order, or
     /// [`NOT_IN_PASS`].
-    pub(crate) fn owner_at(&self, g: usize) -> u32 {
-        self.owner[g]
+    pub(crate) fn slot_at(&self, g: usize) -> u32 {
+        self.slot[g]
     }
 
-    /// Unit normal (into the lumen) of pass triangle `t` (one that [`PassIndex::owner_at`] gives); zero
-    /// for a degenerate triangle.
-    pub(crate) fn normal_of(&self, t: u32) -> DVec3 {
-        self.unit[t as usize]
+    /// The pass triangle in `slot` (one that [`PassIndex::slot_at`] gives).
+    pub(crate) fn triangle_of(&self, slot: u32) -> u32 {
+        self.triangle[slot as usize]
     }
+
+    /// Unit normal (into the lumen) of the pass triangle in `slot` (one that [`PassIndex::slot_at`]
+    /// gives); zero for a degenerate triangle.
+    pub(crate) fn normal_of(&self, slot: u32) -> DVec3 {
+        self.unit[slot as usize]
+    }
+}
+
+/// Slots for the triangles of `owner` (per sample, the triangle holding it, or [`NOT_IN_PASS`]; there are
+/// `triangles` of them) in the order `owner` first names them: `owner` in slots (the same [`NOT_IN_PASS`]
+/// marks), and the triangle in each slot.
+fn slots_in_order(owner: &[u32], triangles: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut slot_of = vec![NOT_IN_PASS; triangles];
+    let mut triangle = Vec::new();
+    let slot = owner
+        .iter()
+        .map(|&t| {
+            if t == NOT_IN_PASS {
+                return NOT_IN_PASS;
+            }
+            let slot = &mut slot_of[t as usize];
+            if *slot == NOT_IN_PASS {
+                *slot = triangle.len() as u32;
+                triangle.push(t);
+            }
+            *slot
+        })
+        .collect();
+    (slot, triangle)
 }
 
 /// Per sample of the whole surface `mesh`, the triangle holding it.
@@ -283,6 +318,42 @@ mod tests {
                     .count();
                 let owned = by_test.iter().filter(|&&t| t != NOT_IN_PASS).count();
                 assert!(cut > 100 && owned * 3 > samples.len(), "{cut} cut triangles, {owned} owned samples");
+            }
+        });
+    }
+
+    #[test]
+    fn slots_number_triangles_in_the_order_the_samples_first_name_them() {
+        let owner = [7, NOT_IN_PASS, 3, 7, 5, 3, NOT_IN_PASS, 0];
+        let (slot, triangle) = slots_in_order(&owner, 8);
+        assert_eq!(slot, [0, NOT_IN_PASS, 1, 0, 2, 1, NOT_IN_PASS, 3]);
+        assert_eq!(triangle, [7, 3, 5, 0]);
+    }
+
+    /// Through its slots, every pass's index names for each sample the triangle that holds it, with that
+    /// triangle's normal: on the small phantom's fly-through and both fly-over halves.
+    #[test]
+    fn an_index_names_each_samples_triangle_and_normal() {
+        with_small_passes(1000, &CoverageParams::default(), |surface, passes| {
+            let grid = surface.grid();
+            for (i, pass) in passes.iter().enumerate() {
+                let index = PassIndex::of(surface, pass, i).expect("a valid pass");
+                let owner = match pass.to_whole {
+                    None => whole_owners(surface.mesh(), surface.samples()),
+                    Some(to_whole) => part_owners(surface, pass.scene.mesh(), to_whole),
+                };
+                let mesh = pass.scene.mesh();
+                for (g, &s) in grid.ids().iter().enumerate() {
+                    let slot = index.slot_at(g);
+                    if owner[s as usize] == NOT_IN_PASS {
+                        assert_eq!(slot, NOT_IN_PASS, "pass {i}, sample {s}");
+                        continue;
+                    }
+                    let t = index.triangle_of(slot);
+                    assert_eq!(t, owner[s as usize], "pass {i}, sample {s}");
+                    assert_eq!(index.normal_of(slot), mesh.face_area_vector(t as usize).normalize_or_zero());
+                }
+                assert_eq!(index.triangle.len(), index.unit.len());
             }
         });
     }

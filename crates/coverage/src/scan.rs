@@ -120,11 +120,12 @@ fn bits_where(count: usize, pick: impl Fn(usize) -> bool + Sync) -> Vec<u64> {
 pub(crate) struct Resolved {
     /// The sample.
     pub(crate) sample: u32,
-    /// Its place in the sample grid's order, where the grid keeps its position and the pass index its
-    /// normal: [`Resolved::position`], [`Resolved::normal`].
+    /// Its place in the sample grid's order, where the grid keeps its position: [`Resolved::position`].
     pub(crate) at: u32,
     /// The pass triangle holding it.
     pub(crate) triangle: u32,
+    /// That triangle's slot in the pass index, which keeps its normal: [`Resolved::normal`].
+    pub(crate) slot: u32,
     /// The pixel it projects into.
     pub(crate) pixel: Pixel,
 }
@@ -137,7 +138,7 @@ impl Resolved {
 
     /// The unit normal of its pass triangle.
     pub(crate) fn normal(&self, index: &PassIndex) -> DVec3 {
-        index.normal_of(self.triangle)
+        index.normal_of(self.slot)
     }
 }
 
@@ -206,17 +207,18 @@ fn scan_cell(
         let mut unseen = false;
         read += cluster.ids.len();
         for (g, (&s, &p)) in (cluster.first..).zip(cluster.ids.iter().zip(cluster.positions)) {
-            // Cheapest first: the seen bits are the smallest array, the owners come next.
+            // Cheapest first: the seen bits are the smallest array, the slots come next.
             if seen.has(s) {
                 continue;
             }
-            let t = index.owner_at(g);
-            if t == NOT_IN_PASS {
+            let slot = index.slot_at(g);
+            if slot == NOT_IN_PASS {
                 continue;
             }
             unseen = true;
-            if let Some(pixel) = camera.resolve(p, || index.normal_of(t)) {
-                candidate(Resolved { sample: s, at: g as u32, triangle: t, pixel });
+            if let Some(pixel) = camera.resolve(p, || index.normal_of(slot)) {
+                let triangle = index.triangle_of(slot);
+                candidate(Resolved { sample: s, at: g as u32, triangle, slot, pixel });
             }
         }
         if unseen {
@@ -302,12 +304,12 @@ mod tests {
             let grid = surface.grid();
             let mut brute: Vec<Resolved> = (0..samples.len())
                 .filter_map(|g| {
-                    let (sample, triangle) = (grid.ids()[g], index.owner_at(g));
+                    let (sample, slot) = (grid.ids()[g], index.slot_at(g));
                     let p = samples.position(sample);
                     let at = g as u32;
-                    (triangle != NOT_IN_PASS)
-                        .then(|| camera.resolve(p, || index.normal_of(triangle)))?
-                        .map(|pixel| Resolved { sample, at, triangle, pixel })
+                    (slot != NOT_IN_PASS)
+                        .then(|| camera.resolve(p, || index.normal_of(slot)))?
+                        .map(|pixel| Resolved { sample, at, triangle: index.triangle_of(slot), slot, pixel })
                 })
                 .collect();
             brute.sort_unstable();
