@@ -221,6 +221,8 @@ fn wanted_pixels_get_the_cast_answers_within_their_limits() {
         View::looking(DVec3::new(12.0, 12.0, -20.0), DVec3::Z, DVec3::Y, 40.0, 31, 13),
         View::looking(DVec3::new(12.5, 11.5, 12.2), DVec3::NEG_Y, DVec3::X, 90.0, 128, 128),
     ];
+    // One buffer for every cast, as the coverage stage keeps one: a cast that set few pixels is undone
+    // pixel by pixel before the next, one that set many (every pixel asked) is written over whole.
     let mut ids = IdBuffer::misses(1, 1);
     // Every pixel (whole tiles go as packets), every 7th (one ray each), a dense corner; limits of
     // nothing, the whole ray, and depths that cut some rays short.
