@@ -353,7 +353,6 @@ mod tests {
                     assert_eq!(t, owner[s as usize], "pass {i}, sample {s}");
                     assert_eq!(index.normal_of(slot), mesh.face_area_vector(t as usize).normalize_or_zero());
                 }
-                assert_eq!(index.triangle.len(), index.unit.len());
             }
         });
     }

@@ -122,7 +122,8 @@ pub(crate) struct Resolved {
     pub(crate) sample: u32,
     /// Its place in the sample grid's order, where the grid keeps its position: [`Resolved::position`].
     pub(crate) at: u32,
-    /// The pass triangle holding it.
+    /// The pass triangle holding it. The slot below names it too, but looking it up where it is needed
+    /// instead compiled the scan to 1.6 % more instructions for the whole small-phantom run.
     pub(crate) triangle: u32,
     /// That triangle's slot in the pass index, which keeps its normal: [`Resolved::normal`].
     pub(crate) slot: u32,
