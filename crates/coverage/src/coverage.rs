@@ -92,18 +92,23 @@ fn measure(
     for (pass, index) in passes.iter().zip(&indexes) {
         let scene = pass.scene();
         // The threads share what the pass's views have seen (see `Seen`): rayon hands each a run of
-        // consecutive views of a round, so by either method each view skips the samples the views measured
-        // before it saw, on any thread, and the grid's clusters they have seen all of. See `rounds` for
-        // the order, which decides how much there is to skip.
+        // consecutive views of a round (for the ID buffers, in blocks measured together), so by either
+        // method each view skips the samples the views measured before it saw, on any thread, and the
+        // grid's clusters they have seen all of. See `rounds` for the order, which decides how much there
+        // is to skip.
         let pass_seen = Seen::after(surface, before);
-        for round in rounds(pass.views()) {
-            let views = round.par_iter().rev();
+        for mut round in rounds(pass.views()) {
+            round.reverse();
             match method {
-                Method::IdBuffer => views.for_each_init(Scratch::new, |scratch, view| {
-                    let camera = Camera::new(view, footprint);
-                    idbuffer::seen_by_view(scene, index, surface, &camera, tolerance, scratch, &pass_seen);
-                }),
-                Method::Rays => views.for_each(|view| {
+                Method::IdBuffer => {
+                    round.par_chunks(idbuffer::BLOCK_VIEWS).for_each_init(Scratch::new, |scratch, block| {
+                        let cameras: Vec<Camera> = block.iter().map(|v| Camera::new(v, footprint)).collect();
+                        idbuffer::seen_by_views(
+                            scene, index, surface, &cameras, tolerance, scratch, &pass_seen,
+                        );
+                    })
+                }
+                Method::Rays => round.par_iter().for_each(|view| {
                     let camera = Camera::new(view, footprint);
                     rays::seen_by_view(scene, index, surface, &camera, tolerance, &pass_seen);
                 }),

@@ -8,35 +8,61 @@ use glam::DVec3;
 use crate::Surface;
 use crate::camera::{Camera, Pixel};
 use crate::pass::PassIndex;
-use crate::scan::{self, Resolved, Seen};
+use crate::scan::{self, Resolved, Seen, Unseen};
 
-/// Per-worker scratch, reused from view to view: a view's candidate samples, how far along its ray each
-/// pixel must be cast, and its ID buffer at those pixels.
+/// Per-worker scratch, reused from block to block of views: each view's candidates and pixel limits, and
+/// one ID buffer the views are cast into in turn.
 pub(crate) struct Scratch {
-    candidates: Vec<(Resolved, Sight)>,
-    /// Per pixel (row-major), mm along its ray; 0 for a pixel no candidate projects into. All zeros
-    /// between views: a view sets the candidates' pixels and clears them after it, instead of clearing
-    /// all 16 k of them before.
-    limits: Vec<f32>,
+    views: Vec<ViewScratch>,
     ids: IdBuffer,
+}
+
+/// One view's part of [`Scratch`]: its candidate samples, and how far along its ray each pixel must be
+/// cast.
+struct ViewScratch {
+    candidates: Vec<Candidate>,
+    /// Per pixel (row-major), mm along its ray; 0 for a pixel no candidate projects into. All zeros
+    /// between blocks: a view sets the candidates' pixels and clears them after its cast, instead of
+    /// clearing all 16 k of them before.
+    limits: Vec<f32>,
+}
+
+/// A sample a view resolves that no known occluder proves hidden: its pixel must be cast.
+struct Candidate {
+    resolved: Resolved,
+    sight: Sight,
+    /// The views after this one in its block that may resolve the sample (bit `j` for the `j`-th view
+    /// after it): they take the sample up only if this view does not see it.
+    later: u32,
 }
 
 impl Scratch {
     pub(crate) fn new() -> Self {
-        Self { candidates: Vec::new(), limits: Vec::new(), ids: IdBuffer::misses(0, 0) }
+        Self { views: Vec::new(), ids: IdBuffer::misses(0, 0) }
+    }
+
+    /// Room for the views of `cameras`, with no candidates and every limit 0.
+    fn prepare(&mut self, cameras: &[Camera]) {
+        if self.views.len() < cameras.len() {
+            self.views
+                .resize_with(cameras.len(), || ViewScratch { candidates: Vec::new(), limits: Vec::new() });
+        }
+        for (view, camera) in self.views.iter_mut().zip(cameras) {
+            view.candidates.clear();
+            view.limits.resize(camera.view().pixel_count(), 0.0);
+        }
     }
 }
 
-/// Marks in `seen` (what the pass's views have seen) the samples `camera`'s view sees by its ID buffer: those
-/// that pass [`Camera::resolve`] and whose pixel [`shows`] them.
-///
-/// The buffer is cast only at the pixels such samples project into, and only as far along each ray as
-/// [`decisive_mm`] says can matter for them ([`cast_wanted`]: bit for bit what [`flyover_render::cast`]
-/// gives there, when it is that near); a pixel that meets nothing so near is cast in full
-/// ([`cast_pixel`]). So every decision is the one the full buffer gives: no other pixel, and no farther
-/// hit, can change one. A view down the colon has most of its pixels on surface the views measured
-/// before it already saw, so this casts a few of its rays. Samples already set are not looked at again:
-/// a thread runs its views one after the other, and each sees mostly what the one before saw.
+/// The views of a block ([`seen_by_views`]), at most [`scan::MAX_CAMERAS`]. Counted by callgrind on the
+/// clinical phantom (whole run, one thread, its cache model's first-level data misses): one view at a
+/// time 58.76 G instructions and 319 M misses, blocks of 4 57.93 G and 279 M, of 8 57.45 G and 274 M, of
+/// 16 57.36 G and 274 M.
+pub(crate) const BLOCK_VIEWS: usize = 8;
+
+/// Marks in `seen` (what the pass's views have seen) the samples `camera`'s view sees by its ID buffer:
+/// [`seen_by_views`] for one view.
+#[cfg(test)]
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,
@@ -46,32 +72,113 @@ pub(crate) fn seen_by_view(
     scratch: &mut Scratch,
     seen: &Seen,
 ) -> usize {
-    let view = camera.view();
-    let proven_hidden = gather(scene, index, surface, camera, tolerance_mm, seen, scratch);
-    let Scratch { candidates, limits, ids } = scratch;
-    if candidates.is_empty() {
-        // Nothing to decide (a view of surface seen all over): no ray to cast.
-        return proven_hidden;
-    }
-    cast_wanted(scene, view, limits, ids);
-    for (r, sight) in candidates.iter() {
-        let (px, i) = (r.pixel, pixel_index(view, r.pixel));
-        // Back to all zeros for the next view, at the few pixels that were asked: the cast is done.
-        limits[i] = 0.0;
-        let shown = match ids.triangles()[i] {
-            NO_HIT => cast_pixel(scene, view, px.0, px.1).map(|h| (h.triangle, h.depth_mm)),
-            hit => Some((hit, ids.depth_mm()[i])),
-        };
-        let (p, normal) = (r.position(surface), r.normal(index));
-        if shows(shown, camera, r.triangle, p, normal, sight, tolerance_mm) {
-            seen.mark(r.sample);
-        } else if let Some((triangle, depth)) = shown
-            && in_front_mm(camera, sight, depth, p, normal) > tolerance_mm
-        {
-            seen.set_occluder(r, triangle);
+    seen_by_views(scene, index, surface, std::slice::from_ref(camera), tolerance_mm, scratch, seen)
+}
+
+/// Marks in `seen` (what the pass's views have seen) the samples the views of `cameras` see by their ID
+/// buffers, as if each view were measured in turn: those that pass [`Camera::resolve`] and whose pixel
+/// [`shows`] them. Returns how many candidates were proven hidden by known occluders.
+///
+/// Each buffer is cast only at the pixels such samples project into, and only as far along each ray as
+/// [`decisive_mm`] says can matter for them ([`cast_wanted`]: bit for bit what [`flyover_render::cast`]
+/// gives there, when it is that near); a pixel that meets nothing so near is cast in full
+/// ([`cast_pixel`]). So every decision is the one the full buffer gives: no other pixel, and no farther
+/// hit, can change one. A view down the colon has most of its pixels on surface the views measured
+/// before it already saw, so this casts a few of its rays. Samples already set are not looked at again:
+/// a thread runs its blocks one after the other, and each sees mostly what the one before saw.
+///
+/// One scan finds the block's candidates ([`scan::for_each_unseen`]), sample after sample: a sample is
+/// followed through the block's views in order, past those it is proven hidden in, to the first that
+/// must cast its pixel; only if that view does not see it do the views after take it up, when their
+/// turn comes. So a sample meets the views as it would one view at a time, while its data, and the
+/// occluders that prove it hidden view after view, are read once for the block instead of once a view.
+pub(crate) fn seen_by_views(
+    scene: &Scene<'_>,
+    index: &PassIndex,
+    surface: &Surface<'_>,
+    cameras: &[Camera],
+    tolerance_mm: f64,
+    scratch: &mut Scratch,
+    seen: &Seen,
+) -> usize {
+    scratch.prepare(cameras);
+    let Scratch { views, ids } = scratch;
+    let views = &mut views[..cameras.len()];
+    let block = Block { scene, index, tolerance_mm, seen };
+    let mut proven_hidden = 0;
+    scan::for_each_unseen(index, surface, cameras, seen, |u, may| {
+        proven_hidden += block.follow(cameras, views, u, may);
+    });
+    for j in 0..cameras.len() {
+        let (camera, (done, after)) = (&cameras[j], views.split_at_mut(j + 1));
+        let ViewScratch { candidates, limits } = &mut done[j];
+        if candidates.is_empty() {
+            // Nothing to decide (a view of surface seen all over): no ray to cast.
+            continue;
+        }
+        let view = camera.view();
+        cast_wanted(scene, view, limits, ids);
+        for &Candidate { resolved: r, sight, later } in candidates.iter() {
+            let (px, i) = (r.pixel, pixel_index(view, r.pixel));
+            // Back to all zeros for the next block, at the few pixels that were asked: the cast is done.
+            limits[i] = 0.0;
+            let shown = match ids.triangles()[i] {
+                NO_HIT => cast_pixel(scene, view, px.0, px.1).map(|h| (h.triangle, h.depth_mm)),
+                hit => Some((hit, ids.depth_mm()[i])),
+            };
+            let (p, normal) = (r.position(surface), r.normal(index));
+            if shows(shown, camera, r.triangle, p, normal, &sight, tolerance_mm) {
+                seen.mark(r.sample);
+                continue;
+            }
+            if let Some((triangle, depth)) = shown
+                && in_front_mm(camera, &sight, depth, p, normal) > tolerance_mm
+            {
+                seen.set_occluder(&r, triangle);
+            }
+            if later != 0 && !seen.has(r.sample) {
+                proven_hidden += block.follow(&cameras[j + 1..], after, r.unseen(surface), later);
+            }
         }
     }
     proven_hidden
+}
+
+/// What the views of a block share while their candidates are found.
+struct Block<'a> {
+    scene: &'a Scene<'a>,
+    index: &'a PassIndex,
+    tolerance_mm: f64,
+    seen: &'a Seen,
+}
+
+impl Block<'_> {
+    /// Follows the sample `u` through the views of `cameras` named in `may` (bit `j` for `cameras[j]`,
+    /// whose scratch is `views[j]`), in order: past each view that does not resolve it, or that proves
+    /// it hidden by its known occluder ([`proven_hidden`]), to the first that must cast its pixel, which
+    /// takes it as a candidate and sets its pixel's limit. Returns how many views proved it hidden.
+    fn follow(&self, cameras: &[Camera], views: &mut [ViewScratch], u: Unseen, may: u32) -> usize {
+        let (p, normal) = (u.position, self.index.normal_of(u.slot));
+        let mut hidden = 0;
+        for j in scan::each_bit(may) {
+            let camera = &cameras[j];
+            let Some(r) = u.resolve(self.index, camera) else { continue };
+            let sight = Sight::of(camera, r.pixel, p, normal);
+            if proven_hidden(self.scene, camera, self.seen, &r, (p, normal), &sight, self.tolerance_mm) {
+                hidden += 1;
+                continue;
+            }
+            let ViewScratch { candidates, limits } = &mut views[j];
+            let reach = decisive_mm(camera, p, &sight, self.tolerance_mm) as f32;
+            let limit = &mut limits[pixel_index(camera.view(), r.pixel)];
+            *limit = limit.max(reach);
+            // The views after `j` that may resolve it, renumbered from the one after `j`.
+            let later = may >> j >> 1;
+            candidates.push(Candidate { resolved: r, sight, later });
+            break;
+        }
+        hidden
+    }
 }
 
 /// Most triangles a walk from a sample's last known occluder steps on ([`Scene::walk_pixel`]). On the
@@ -120,38 +227,6 @@ fn proven_hidden(
 /// `sight`'s ray stands, mm.
 fn in_front_mm(camera: &Camera, sight: &Sight, depth: f32, p: DVec3, normal: DVec3) -> f64 {
     normal.dot(camera.position() + sight.ray * f64::from(depth) - p)
-}
-
-/// Fills `scratch` with the view's candidates (the samples not set in `seen` that `camera` resolves,
-/// less those [`proven_hidden`] by their known occluders) and each pixel's limit: the farthest
-/// [`decisive_mm`] of the candidates in it, 0 where there are none. Returns how many were proven hidden.
-fn gather(
-    scene: &Scene<'_>,
-    index: &PassIndex,
-    surface: &Surface<'_>,
-    camera: &Camera,
-    tolerance_mm: f64,
-    seen: &Seen,
-    scratch: &mut Scratch,
-) -> usize {
-    let view = camera.view();
-    let Scratch { candidates, limits, .. } = scratch;
-    candidates.clear();
-    limits.resize(view.pixel_count(), 0.0);
-    let mut hidden = 0;
-    scan::for_each_resolved(index, surface, camera, seen, |r| {
-        let (p, normal) = (r.position(surface), r.normal(index));
-        let sight = Sight::of(camera, r.pixel, p, normal);
-        if proven_hidden(scene, camera, seen, &r, (p, normal), &sight, tolerance_mm) {
-            hidden += 1;
-            return;
-        }
-        candidates.push((r, sight));
-        let reach = decisive_mm(camera, p, &sight, tolerance_mm) as f32;
-        let limit = &mut limits[pixel_index(view, r.pixel)];
-        *limit = limit.max(reach);
-    });
-    hidden
 }
 
 /// Row-major index of pixel `(x, y)` of `view`.
@@ -251,10 +326,13 @@ mod tests {
                 "pass {i}, view {view:?}"
             );
             seen_total += limited.iter().map(|w| w.count_ones()).sum::<u32>();
-            assert!(scratch.limits.iter().all(|&l| l == 0.0), "the limits are cleared after each view");
+            assert!(
+                scratch.views[0].limits.iter().all(|&l| l == 0.0),
+                "the limits are cleared after each view"
+            );
             // What the limits left out: asked pixels (the candidates') whose hit lies beyond their limit.
             let mut asked: Vec<usize> =
-                scratch.candidates.iter().map(|(r, _)| pixel_index(view, r.pixel)).collect();
+                scratch.views[0].candidates.iter().map(|c| pixel_index(view, c.resolved.pixel)).collect();
             asked.sort_unstable();
             asked.dedup();
             for p in asked {
@@ -316,5 +394,73 @@ mod tests {
             eprintln!("{proven} candidates proven hidden by known occluders");
             assert!(proven > 100_000, "{proven}");
         });
+    }
+
+    /// A block of views decides as its views do one at a time: on the small phantom's passes (every 2nd
+    /// view, in blocks of [`BLOCK_VIEWS`] consecutive ones, each on a fresh `Seen`), a block sees exactly
+    /// the union of what each of its views sees alone. Many of those samples are seen only by a view after
+    /// the first that resolves them, which the block reaches only by following a sample on.
+    #[test]
+    fn a_block_of_views_decides_as_its_views_one_at_a_time() {
+        let params = CoverageParams::default();
+        let tolerance = params.occlusion_tolerance_mm;
+        with_small_passes(2, &params, |surface, passes| {
+            let (mut scratch, mut blocks, mut seen_later) = (Scratch::new(), 0, 0);
+            for (i, pass) in passes.iter().enumerate() {
+                let index = PassIndex::of(surface, pass, i).unwrap();
+                let cameras: Vec<Camera> =
+                    pass.views().iter().map(|v| Camera::new(v, params.max_footprint_mm2)).collect();
+                for block in cameras.chunks(BLOCK_VIEWS) {
+                    let together = Seen::new(surface);
+                    seen_by_views(pass.scene(), &index, surface, block, tolerance, &mut scratch, &together);
+                    let alone: Vec<Vec<u64>> = block
+                        .iter()
+                        .map(|camera| {
+                            let seen = Seen::new(surface);
+                            seen_by_view(
+                                pass.scene(),
+                                &index,
+                                surface,
+                                camera,
+                                tolerance,
+                                &mut scratch,
+                                &seen,
+                            );
+                            seen.into_samples()
+                        })
+                        .collect();
+                    let union = alone.iter().fold(vec![0; alone[0].len()], |u, a| or(&u, a));
+                    assert_eq!(together.into_samples(), union, "pass {i}, block {blocks}");
+                    seen_later += seen_after_first_resolved(surface, &index, block, &alone);
+                    blocks += 1;
+                }
+            }
+            eprintln!("{blocks} blocks; {seen_later} samples seen only after the first view resolving them");
+            assert!(seen_later > 1_000, "{seen_later}");
+        });
+    }
+
+    fn or(a: &[u64], b: &[u64]) -> Vec<u64> {
+        a.iter().zip(b).map(|(a, b)| a | b).collect()
+    }
+
+    /// How many samples some view of `block` sees (`alone[j]`: what `block[j]` sees by itself) that the
+    /// first of its views to resolve them does not.
+    fn seen_after_first_resolved(
+        surface: &Surface<'_>,
+        index: &PassIndex,
+        block: &[Camera],
+        alone: &[Vec<u64>],
+    ) -> usize {
+        let first = Seen::new(surface);
+        let mut count = 0;
+        for (j, camera) in block.iter().enumerate() {
+            scan::for_each_resolved(index, surface, camera, &first, |r| {
+                let later = alone[j + 1..].iter().any(|a| crate::coverage::bit(a, r.sample));
+                count += usize::from(!crate::coverage::bit(&alone[j], r.sample) && later);
+                first.mark(r.sample);
+            });
+        }
+        count
     }
 }

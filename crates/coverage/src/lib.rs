@@ -69,6 +69,10 @@
 //!   views are measured in decides how many candidates there are, not what is seen: every 16th view
 //!   first, then the others, each round last first, so that a sample is met first by a view likely to
 //!   see it — from overhead in a fly-over, from near in a fly-through — and the views after it skip it.
+//!   A worker takes the views of a round in blocks of eight consecutive ones, scanned once for all of
+//!   them: each sample is followed through the block's views in order, as if they were measured one at a
+//!   time, so its data and the occluders that prove it hidden are read once a block instead of once a
+//!   view (a test checks that a block sees what its views see alone).
 //! - [`Method::Rays`] (b) scans the samples in the region the view can resolve (its pyramid, cut at the
 //!   depth beyond which nothing is resolved) and casts one occlusion ray from the camera to each that
 //!   passes 1–3, only along the stretch of its line of sight that stands more than the tolerance in

@@ -74,7 +74,7 @@ impl Seen {
     }
 
     /// Whether sample `s` was seen.
-    fn has(&self, s: u32) -> bool {
+    pub(crate) fn has(&self, s: u32) -> bool {
         is_set(&self.samples, s as usize)
     }
 
@@ -143,12 +143,43 @@ impl Resolved {
     }
 }
 
-/// Calls `candidate` for every sample of the pass not yet set in `seen` that `camera` resolves
-/// ([`Camera::resolve`], with the unit normal of the pass triangle holding it), found through the sample
-/// grid: every cluster of the cells that may hold a resolved point is scanned, except those `seen` has
-/// done and those whose box and normals rule out any resolved point ([`Camera::may_resolve`]); a cluster
-/// found with nothing of the pass left unseen is done. Both methods find their candidates so; they
-/// differ only in how they decide occlusion. Returns how many samples it read.
+/// A sample of a pass that no view had been seen to see when a scan read it: a [`Resolved`] before a
+/// view resolves it into a pixel.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Unseen {
+    pub(crate) sample: u32,
+    pub(crate) at: u32,
+    pub(crate) slot: u32,
+    /// Its position, mm, as the grid keeps it.
+    pub(crate) position: DVec3,
+}
+
+impl Unseen {
+    /// The pixel `camera` resolves the sample into, if it does ([`Camera::resolve`], with the unit normal
+    /// of the pass triangle holding it), as a [`Resolved`].
+    #[inline(always)]
+    pub(crate) fn resolve(&self, index: &PassIndex, camera: &Camera) -> Option<Resolved> {
+        let pixel = camera.resolve(self.position, || index.normal_of(self.slot))?;
+        let Self { sample, at, slot, .. } = *self;
+        Some(Resolved { sample, at, triangle: index.triangle_of(slot), slot, pixel })
+    }
+}
+
+impl Resolved {
+    /// The sample, its pixel set aside.
+    pub(crate) fn unseen(&self, surface: &Surface<'_>) -> Unseen {
+        let Self { sample, at, slot, .. } = *self;
+        Unseen { sample, at, slot, position: self.position(surface) }
+    }
+}
+
+/// The most cameras one scan serves ([`for_each_unseen`]): one bit each in a `u32`.
+pub(crate) const MAX_CAMERAS: usize = 32;
+
+/// Calls `candidate` for every sample of the pass not yet set in `seen` that `camera` resolves: the
+/// samples [`for_each_unseen`] finds for `camera` alone that it resolves ([`Unseen::resolve`]). Both
+/// methods find their candidates so; they differ only in how they decide occlusion. Returns how many
+/// samples it read.
 pub(crate) fn for_each_resolved(
     index: &PassIndex,
     surface: &Surface<'_>,
@@ -156,30 +187,69 @@ pub(crate) fn for_each_resolved(
     seen: &Seen,
     mut candidate: impl FnMut(Resolved),
 ) -> usize {
+    for_each_unseen(index, surface, std::slice::from_ref(camera), seen, |u, _| {
+        if let Some(r) = u.resolve(index, camera) {
+            candidate(r);
+        }
+    })
+}
+
+/// Calls `visit` for every sample of the pass not yet set in `seen` that one of `cameras` (at most
+/// [`MAX_CAMERAS`]) may resolve, with the cameras that may (bit `j` for `cameras[j]`), found through
+/// the sample grid: every cluster of the cells that may hold a point some camera resolves is scanned,
+/// except those `seen` has done, and a camera is named for a cluster unless the cluster's box and
+/// normals rule out any point it resolves ([`Camera::may_resolve`]); a cluster found with nothing of the
+/// pass left unseen is done. One scan for several views reads each sample once for all of them.
+/// Returns how many samples it read.
+pub(crate) fn for_each_unseen(
+    index: &PassIndex,
+    surface: &Surface<'_>,
+    cameras: &[Camera],
+    seen: &Seen,
+    mut visit: impl FnMut(Unseen, u32),
+) -> usize {
+    assert!(cameras.len() <= MAX_CAMERAS, "{} cameras for one scan", cameras.len());
     let grid = surface.grid();
-    let reach = camera.reach();
-    let (lo, hi) = reach.bounds();
+    let reaches: Vec<Reach> = cameras.iter().map(Camera::reach).collect();
+    let Some((lo, hi)) = reaches.iter().map(Reach::bounds).reduce(|(lo, hi), (l, h)| (lo.min(l), hi.max(h)))
+    else {
+        return 0;
+    };
     let [[i0, i1], [j0, j1], [k0, k1]] = grid.cells_overlapping(lo, hi);
     let mut read = 0;
     for k in k0..=k1 {
         for j in j0..=j1 {
             for i in i0..=i1 {
-                read += scan_cell(index, surface, (camera, &reach), seen, [i, j, k], &mut candidate);
+                read += scan_cell(index, surface, (cameras, &reaches), seen, [i, j, k], &mut visit);
             }
         }
     }
     read
 }
 
-/// [`for_each_resolved`] in one cell of the sample grid, for `camera` and its reach; marks the cell done
-/// when every cluster in it is. Returns how many samples it read.
+/// The set bits of `bits`, lowest first.
+pub(crate) fn each_bit(mut bits: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        let j = bits.trailing_zeros() as usize;
+        bits &= bits.checked_sub(1)?;
+        Some(j)
+    })
+}
+
+/// The bits `j` of `of` for which `pick(j)` holds.
+fn bits_where_of(of: u32, mut pick: impl FnMut(usize) -> bool) -> u32 {
+    each_bit(of).filter(|&j| pick(j)).fold(0, |bits, j| bits | 1 << j)
+}
+
+/// [`for_each_unseen`] in one cell of the sample grid, for `cameras` and their reaches; marks the cell
+/// done when every cluster in it is. Returns how many samples it read.
 fn scan_cell(
     index: &PassIndex,
     surface: &Surface<'_>,
-    (camera, reach): (&Camera, &Reach),
+    (cameras, reaches): (&[Camera], &[Reach]),
     seen: &Seen,
     cell: [usize; 3],
-    candidate: &mut impl FnMut(Resolved),
+    visit: &mut impl FnMut(Unseen, u32),
 ) -> usize {
     let grid = surface.grid();
     let c = grid.flat(cell);
@@ -189,7 +259,9 @@ fn scan_cell(
         return 0;
     }
     let (cell_lo, cell_hi) = grid.cell_box(cell);
-    if !reach.may_hold(cell_lo, cell_hi) {
+    let all = u32::MAX >> (MAX_CAMERAS - cameras.len());
+    let in_cell = bits_where_of(all, |j| reaches[j].may_hold(cell_lo, cell_hi));
+    if in_cell == 0 {
         return 0;
     }
     let (mut read, mut cell_done) = (0, true);
@@ -201,7 +273,10 @@ fn scan_cell(
         let Some(cone) = index.cone(k) else { continue };
         let cluster = grid.cluster(k);
         let (lo, hi) = (cluster.lo, cluster.hi);
-        if !camera.may_resolve(cluster.ball(), lo, hi, cone) || !reach.may_hold(lo, hi) {
+        let may = bits_where_of(in_cell, |j| {
+            cameras[j].may_resolve(cluster.ball(), lo, hi, cone) && reaches[j].may_hold(lo, hi)
+        });
+        if may == 0 {
             cell_done = false;
             continue;
         }
@@ -217,10 +292,7 @@ fn scan_cell(
                 continue;
             }
             unseen = true;
-            if let Some(pixel) = camera.resolve(p, || index.normal_of(slot)) {
-                let triangle = index.triangle_of(slot);
-                candidate(Resolved { sample: s, at: g as u32, triangle, slot, pixel });
-            }
+            visit(Unseen { sample: s, at: g as u32, slot, position: p }, may);
         }
         if unseen {
             cell_done = false;
