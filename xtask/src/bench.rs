@@ -436,15 +436,26 @@ fn table(rows: &[Row], pipeline_peak_mib: Option<f64>, process_peak_mib: Option<
 
 /// The instruction set this bench (and the stages it links) was compiled for: the portable default, or
 /// a build for a newer CPU (`RUSTFLAGS="-C target-cpu=native"`, see the README), which runs the same
-/// arithmetic in wider vector registers and gives the same figures.
+/// arithmetic in wider vector registers and gives the same figures; and whether the portable build's
+/// AVX2 clones of the ray casting's and coverage's hottest loops ran, which this CPU decides.
 fn build() -> &'static str {
     if cfg!(target_feature = "avx512f") {
         "compiled for AVX-512 (-C target-cpu)"
     } else if cfg!(target_feature = "avx2") {
         "compiled for AVX2 (-C target-cpu)"
+    } else if has_avx2() {
+        "portable (the default target CPU), its hottest loops in their AVX2 clones"
     } else {
-        "portable (the default target CPU)"
+        "portable (the default target CPU), on a CPU without AVX2"
     }
+}
+
+/// Whether this CPU has AVX2, as the dispatch of the hottest loops detects it.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
 }
 
 /// Cores, CPU model and generation, from the OS, and the day of the run: virtual machines of one name

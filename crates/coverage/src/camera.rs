@@ -106,6 +106,7 @@ impl Camera {
     /// `n · (c − m) + ρ`, and `n · (c − m)` at most `|c − m| cos(φ − β)` for `φ` the angle from the
     /// cone's axis to `c − m`, once `φ > β` (`|c − m|` before). The footprint `s² z³` is at least that of
     /// the box's nearest depth `z`, when that is in front of the camera.
+    #[inline]
     pub(crate) fn may_resolve(&self, ball: (DVec3, f64), lo: DVec3, hi: DVec3, cone: NormalCone) -> bool {
         let (m, rho) = ball;
         let to_camera = self.position - m;
@@ -188,6 +189,7 @@ impl Reach {
 
     /// Whether the box `[lo, hi]` may hold a resolved point: false only when it lies wholly outside one
     /// of the bounding planes.
+    #[inline]
     pub(crate) fn may_hold(&self, lo: DVec3, hi: DVec3) -> bool {
         self.planes.iter().all(|&(n, offset)| {
             // The box corner farthest along the plane's inward normal.

@@ -4,6 +4,7 @@
 
 use flyover_render::{IdBuffer, NO_HIT, Scene, View, cast_pixel, cast_wanted};
 use glam::DVec3;
+use multiversion::multiversion;
 
 use crate::Surface;
 use crate::camera::{Camera, Pixel};
@@ -92,6 +93,12 @@ pub(crate) fn seen_by_view(
 /// must cast its pixel; only if that view does not see it do the views after take it up, when their
 /// turn comes. So a sample meets the views as it would one view at a time, while its data, and the
 /// occluders that prove it hidden view after view, are read once for the block instead of once a view.
+///
+/// Compiled for AVX2 too, picked at the first call when the CPU has it (as render's traversals are):
+/// the scan's `f64` projections and box tests, inlined into it, then run in the wider registers, with
+/// the same IEEE operations in the same order. On the clinical phantom the AVX2 clones of this, of the
+/// ray method's scan and of render's traversals take the whole run from 57.4 G to 49.0 G instructions.
+#[multiversion(targets("x86_64+avx2"))]
 pub(crate) fn seen_by_views(
     scene: &Scene<'_>,
     index: &PassIndex,
@@ -157,6 +164,9 @@ impl Block<'_> {
     /// whose scratch is `views[j]`), in order: past each view that does not resolve it, or that proves
     /// it hidden by its known occluder ([`proven_hidden`]), to the first that must cast its pixel, which
     /// takes it as a candidate and sets its pixel's limit. Returns how many views proved it hidden.
+    ///
+    /// Inlined, so that it is compiled for the CPU [`seen_by_views`] picked.
+    #[inline(always)]
     fn follow(&self, cameras: &[Camera], views: &mut [ViewScratch], u: Unseen, may: u32) -> usize {
         let (p, normal) = (u.position, self.index.normal_of(u.slot));
         let mut hidden = 0;

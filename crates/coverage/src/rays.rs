@@ -3,6 +3,7 @@
 
 use flyover_render::Scene;
 use glam::DVec3;
+use multiversion::multiversion;
 
 use crate::Surface;
 use crate::camera::Camera;
@@ -16,6 +17,9 @@ use crate::scan::{Seen, for_each_resolved};
 /// cost no ray: a thread runs its views one after the other, and each sees much of what the one before saw.
 /// A triangle found in front of a sample is kept for the views after: a walk from it mostly finds the one
 /// in front in the next view too, and proves the sample hidden without a traversal.
+///
+/// Compiled for AVX2 too, as [`crate::idbuffer::seen_by_views`] is.
+#[multiversion(targets("x86_64+avx2"))]
 pub(crate) fn seen_by_view(
     scene: &Scene<'_>,
     index: &PassIndex,

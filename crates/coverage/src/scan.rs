@@ -179,7 +179,8 @@ pub(crate) const MAX_CAMERAS: usize = 32;
 /// Calls `candidate` for every sample of the pass not yet set in `seen` that `camera` resolves: the
 /// samples [`for_each_unseen`] finds for `camera` alone that it resolves ([`Unseen::resolve`]). Both
 /// methods find their candidates so; they differ only in how they decide occlusion. Returns how many
-/// samples it read.
+/// samples it read. Inlined, as [`for_each_unseen`] is.
+#[inline(always)]
 pub(crate) fn for_each_resolved(
     index: &PassIndex,
     surface: &Surface<'_>,
@@ -201,6 +202,10 @@ pub(crate) fn for_each_resolved(
 /// normals rule out any point it resolves ([`Camera::may_resolve`]); a cluster found with nothing of the
 /// pass left unseen is done. One scan for several views reads each sample once for all of them.
 /// Returns how many samples it read.
+///
+/// Inlined, with the functions it calls, so that the method that scans is compiled for the CPU it
+/// picked (both methods' scans have AVX2 clones).
+#[inline(always)]
 pub(crate) fn for_each_unseen(
     index: &PassIndex,
     surface: &Surface<'_>,
@@ -237,12 +242,14 @@ pub(crate) fn each_bit(mut bits: u32) -> impl Iterator<Item = usize> {
 }
 
 /// The bits `j` of `of` for which `pick(j)` holds.
+#[inline(always)]
 fn bits_where_of(of: u32, mut pick: impl FnMut(usize) -> bool) -> u32 {
     each_bit(of).filter(|&j| pick(j)).fold(0, |bits, j| bits | 1 << j)
 }
 
 /// [`for_each_unseen`] in one cell of the sample grid, for `cameras` and their reaches; marks the cell
 /// done when every cluster in it is. Returns how many samples it read.
+#[inline(always)]
 fn scan_cell(
     index: &PassIndex,
     surface: &Surface<'_>,

@@ -3,11 +3,18 @@
 //! slots back to mesh triangle ids, and two traversals of it: one ray at a time by slab tests
 //! ([`Scene::first_hit`]), and a packet of camera rays at a time by frustum tests (used by `cast`); and a
 //! walk across the mesh's edges to a triangle on a pixel's ray ([`Scene::walk_pixel`]).
+//!
+//! The three loops every ray runs (`traverse`, `trace_packet`, `walk`) are free functions compiled
+//! twice by `multiversion`: for any x86-64 CPU (SSE2) and for one with AVX2, picked at the first call.
+//! The eight children of a node fill one AVX2 register instead of two SSE2 ones. Both clones do the
+//! same IEEE operations in the same order (Rust never fuses a multiply and an add unasked, and FMA is
+//! not enabled), so every hit is the same bit for bit on any CPU.
 
 use std::sync::OnceLock;
 
 use flyover_mesh::{NO_NEIGHBOUR, SurfaceMesh};
 use glam::DVec3;
+use multiversion::multiversion;
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
@@ -398,21 +405,7 @@ impl<'m> Scene<'m> {
 
     /// The walk of [`Scene::walk_pixel`] along the `f32` ray from `o` along unit `d`.
     fn walk(&self, o: [f32; 3], d: [f32; 3], start: u32, steps: u32) -> Option<(u32, f32)> {
-        let walk = self.walks();
-        let mut slot = *walk.slot_of.get(start as usize)?;
-        for _ in 0..steps {
-            let crossing = self.kernel[slot as usize].seen_from(o).crossing(d);
-            let [across @ .., id] = walk.steps[slot as usize];
-            let t = crossing.distance();
-            if t < f32::INFINITY {
-                return Some((id, t));
-            }
-            slot = across[crossing.edge_beyond()];
-            if slot == NO_SLOT {
-                return None;
-            }
-        }
-        None
+        walk(&self.kernel, self.walks(), o, d, start, steps)
     }
 
     /// Makes what the walks step on (the mesh's adjacency, in BVH slots) now rather than on the first
@@ -449,83 +442,115 @@ impl<'m> Scene<'m> {
         // keep the careful test, although a ray along a face of a padded box (the only case where the two
         // differ) can reach no triangle in it.
         match (inv.iter().all(|c| c.is_finite()), stop) {
-            (true, Stop::AtNearest) => self.traverse::<true, false>(o, d, inv, max_t, stack),
-            (true, Stop::AtFirst) => self.traverse::<true, true>(o, d, inv, max_t, stack),
-            (false, Stop::AtNearest) => self.traverse::<false, false>(o, d, inv, max_t, stack),
-            (false, Stop::AtFirst) => self.traverse::<false, true>(o, d, inv, max_t, stack),
+            (true, Stop::AtNearest) => traverse::<true, false>(self, o, d, inv, max_t, stack),
+            (true, Stop::AtFirst) => traverse::<true, true>(self, o, d, inv, max_t, stack),
+            (false, Stop::AtNearest) => traverse::<false, false>(self, o, d, inv, max_t, stack),
+            (false, Stop::AtFirst) => traverse::<false, true>(self, o, d, inv, max_t, stack),
         }
-    }
-
-    /// [`Scene::trace_ray`] with `inv = 1 / d`, all finite if `FINITE` (see [`slabs`]), stopping at the
-    /// first hit if `AT_FIRST`. An occlusion query opens a node's children in slot order rather than
-    /// nearest first: a ray that meets nothing opens every box on its way whatever the order, and one that
-    /// meets something stops at its first hit anyway; sorted, its queries took 15 % more instructions.
-    #[inline(always)]
-    fn traverse<const FINITE: bool, const AT_FIRST: bool>(
-        &self,
-        o: [f32; 3],
-        d: [f32; 3],
-        inv: [f32; 3],
-        max_t: f32,
-        stack: &mut Vec<Pending>,
-    ) -> (f32, u32) {
-        let (mut best_t, mut best_slot) = (max_t, NO_SLOT);
-        stack.clear();
-        stack.push(Pending { first: 0, count: 0, near: 0.0 });
-        while let Some(next) = stack.pop() {
-            // The slack covers the rounding of the kernel's distances, as the packets' does.
-            let limit = best_t * (1.0 + CULL_SLACK);
-            if next.near > limit {
-                continue;
-            }
-            if next.count > 0 {
-                for slot in next.first..next.first + next.count {
-                    let t = self.kernel[slot as usize].seen_from(o).distance(d);
-                    if closer(t, slot, best_t, best_slot) {
-                        (best_t, best_slot) = (t, slot);
-                    }
-                }
-                if AT_FIRST && best_slot != NO_SLOT {
-                    break;
-                }
-                continue;
-            }
-            let node = &self.bvh.nodes[next.first as usize];
-            let (lo, hi, present) = child_boxes(node, o);
-            let entries = slabs::<FINITE>(&lo, &hi, present, inv, best_t * (1.0 + CULL_SLACK));
-            if AT_FIRST {
-                push_open(stack, node, entries);
-            } else {
-                push_children(stack, node, entries);
-            }
-        }
-        (best_t, best_slot)
     }
 
     /// Traces every ray of `packet` to its nearest hit, nearest boxes first, culling with the packet's
     /// frustum and with the farthest hit found so far.
     pub(crate) fn trace_packet(&self, packet: &mut Packet, stack: &mut Vec<Pending>) {
-        stack.clear();
-        stack.push(Pending { first: 0, count: 0, near: 0.0 });
-        let mut far2 = packet.far2();
-        while let Some(next) = stack.pop() {
-            if next.near > far2 {
-                continue;
-            }
-            if next.count > 0 {
-                let mut improved = false;
-                for slot in next.first..next.first + next.count {
-                    improved |= packet.intersect(&self.kernel[slot as usize], slot);
+        trace_packet(self, packet, stack);
+    }
+}
+
+/// [`Scene::trace_ray`] with `inv = 1 / d`, all finite if `FINITE` (see [`slabs`]), stopping at the
+/// first hit if `AT_FIRST`. An occlusion query opens a node's children in slot order rather than
+/// nearest first: a ray that meets nothing opens every box on its way whatever the order, and one that
+/// meets something stops at its first hit anyway; sorted, its queries took 15 % more instructions.
+#[multiversion(targets("x86_64+avx2"))]
+fn traverse<const FINITE: bool, const AT_FIRST: bool>(
+    scene: &Scene<'_>,
+    o: [f32; 3],
+    d: [f32; 3],
+    inv: [f32; 3],
+    max_t: f32,
+    stack: &mut Vec<Pending>,
+) -> (f32, u32) {
+    let (mut best_t, mut best_slot) = (max_t, NO_SLOT);
+    stack.clear();
+    stack.push(Pending { first: 0, count: 0, near: 0.0 });
+    while let Some(next) = stack.pop() {
+        // The slack covers the rounding of the kernel's distances, as the packets' does.
+        let limit = best_t * (1.0 + CULL_SLACK);
+        if next.near > limit {
+            continue;
+        }
+        if next.count > 0 {
+            for slot in next.first..next.first + next.count {
+                let t = scene.kernel[slot as usize].seen_from(o).distance(d);
+                if closer(t, slot, best_t, best_slot) {
+                    (best_t, best_slot) = (t, slot);
                 }
-                if improved {
-                    far2 = packet.far2();
-                }
-                continue;
             }
-            let node = &self.bvh.nodes[next.first as usize];
-            push_children(stack, node, packet.reach2(node, far2));
+            if AT_FIRST && best_slot != NO_SLOT {
+                break;
+            }
+            continue;
+        }
+        let node = &scene.bvh.nodes[next.first as usize];
+        let (lo, hi, present) = child_boxes(node, o);
+        let entries = slabs::<FINITE>(&lo, &hi, present, inv, best_t * (1.0 + CULL_SLACK));
+        if AT_FIRST {
+            push_open(stack, node, entries);
+        } else {
+            push_children(stack, node, entries);
         }
     }
+    (best_t, best_slot)
+}
+
+/// [`Scene::trace_packet`]; a free function, as `multiversion` takes no `self`.
+#[multiversion(targets("x86_64+avx2"))]
+fn trace_packet(scene: &Scene<'_>, packet: &mut Packet, stack: &mut Vec<Pending>) {
+    stack.clear();
+    stack.push(Pending { first: 0, count: 0, near: 0.0 });
+    let mut far2 = packet.far2();
+    while let Some(next) = stack.pop() {
+        if next.near > far2 {
+            continue;
+        }
+        if next.count > 0 {
+            let mut improved = false;
+            for slot in next.first..next.first + next.count {
+                improved |= packet.intersect(&scene.kernel[slot as usize], slot);
+            }
+            if improved {
+                far2 = packet.far2();
+            }
+            continue;
+        }
+        let node = &scene.bvh.nodes[next.first as usize];
+        push_children(stack, node, packet.reach2(node, far2));
+    }
+}
+
+/// [`Scene::walk`] on the scene's kernel triangles and the steps between them.
+#[multiversion(targets("x86_64+avx2"))]
+fn walk(
+    kernel: &[KernelTriangle],
+    walk: &Walk,
+    o: [f32; 3],
+    d: [f32; 3],
+    start: u32,
+    steps: u32,
+) -> Option<(u32, f32)> {
+    let mut slot = *walk.slot_of.get(start as usize)?;
+    for _ in 0..steps {
+        let crossing = kernel[slot as usize].seen_from(o).crossing(d);
+        let [across @ .., id] = walk.steps[slot as usize];
+        let t = crossing.distance();
+        if t < f32::INFINITY {
+            return Some((id, t));
+        }
+        slot = across[crossing.edge_beyond()];
+        if slot == NO_SLOT {
+            return None;
+        }
+    }
+    None
 }
 
 impl Walk {
