@@ -446,7 +446,7 @@ fn build() -> &'static str {
     } else if has_avx2() {
         "portable (the default target CPU), its hottest loops in their AVX2 clones"
     } else {
-        "portable (the default target CPU), on a CPU without AVX2"
+        "portable (the default target CPU), without the AVX2 clones"
     }
 }
 

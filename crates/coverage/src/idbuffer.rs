@@ -96,8 +96,7 @@ pub(crate) fn seen_by_view(
 ///
 /// Compiled for AVX2 too, picked at the first call when the CPU has it (as render's traversals are):
 /// the scan's `f64` projections and box tests, inlined into it, then run in the wider registers, with
-/// the same IEEE operations in the same order. On the clinical phantom the AVX2 clones of this, of the
-/// ray method's scan and of render's traversals take the whole run from 57.4 G to 49.0 G instructions.
+/// the same IEEE operations in the same order (what the clones gain: `docs/performance.md`).
 #[multiversion(targets("x86_64+avx2"))]
 pub(crate) fn seen_by_views(
     scene: &Scene<'_>,

@@ -531,16 +531,16 @@ fn trace_packet(scene: &Scene<'_>, packet: &mut Packet, stack: &mut Vec<Pending>
 #[multiversion(targets("x86_64+avx2"))]
 fn walk(
     kernel: &[KernelTriangle],
-    walk: &Walk,
+    table: &Walk,
     o: [f32; 3],
     d: [f32; 3],
     start: u32,
     steps: u32,
 ) -> Option<(u32, f32)> {
-    let mut slot = *walk.slot_of.get(start as usize)?;
+    let mut slot = *table.slot_of.get(start as usize)?;
     for _ in 0..steps {
         let crossing = kernel[slot as usize].seen_from(o).crossing(d);
-        let [across @ .., id] = walk.steps[slot as usize];
+        let [across @ .., id] = table.steps[slot as usize];
         let t = crossing.distance();
         if t < f32::INFINITY {
             return Some((id, t));
