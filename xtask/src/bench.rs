@@ -443,19 +443,11 @@ fn build() -> &'static str {
         "compiled for AVX-512 (-C target-cpu)"
     } else if cfg!(target_feature = "avx2") {
         "compiled for AVX2 (-C target-cpu)"
-    } else if has_avx2() {
+    } else if crate::has_avx2() {
         "portable (the default target CPU), its hottest loops in their AVX2 clones"
     } else {
         "portable (the default target CPU), without the AVX2 clones"
     }
-}
-
-/// Whether this CPU has AVX2, as the dispatch of the hottest loops detects it.
-fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    return false;
 }
 
 /// Cores, CPU model and generation, from the OS, and the day of the run: virtual machines of one name

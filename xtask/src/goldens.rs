@@ -1,6 +1,7 @@
 //! The golden-file suite: every stage's summary on every phantom preset, against `fixtures/golden/`.
 
 use std::path::{Path, PathBuf};
+use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 use flyover_phantom::{PhantomParams, Preset};
@@ -88,4 +89,54 @@ pub(crate) fn check(bless: bool) -> Result<()> {
         bail!("{} golden file(s) differ", failed.len());
     }
     Ok(())
+}
+
+/// The CPU [`check_without_avx2`] emulates: x86-64 with SSE4.2 and no AVX (Intel's of 2010). Its CPUID
+/// reports no AVX2, so every function compiled twice (`#[multiversion]`) picks its portable clone.
+const CPU_WITHOUT_AVX2: &str = "Westmere";
+
+/// Set for the emulated run, which must then find no AVX2: were it found, the run would emulate again.
+const EMULATED: &str = "FLYOVER_XTASK_EMULATED_CPU";
+
+/// [`check`] on an x86-64 CPU without AVX2, where the hottest loops run their portable (SSE2) clones:
+/// the code such a CPU runs, which no test on a CPU with AVX2 reaches. The clones do the same IEEE
+/// operations in the same order, so the summaries must be the blessed ones, whose hashes of the seen
+/// samples and of the ID buffers' triangles catch one differing bit. On a CPU without AVX2 this is
+/// [`check`] itself; on one with it, this binary runs again under qemu's user mode emulating
+/// [`CPU_WITHOUT_AVX2`] (2.7 minutes on 2 cores here).
+pub(crate) fn check_without_avx2() -> Result<()> {
+    if !cfg!(target_arch = "x86_64") {
+        println!("golden without AVX2: not an x86-64 build, so there are no AVX2 clones");
+        return Ok(());
+    }
+    if cfg!(target_feature = "avx2") {
+        // Compiled for AVX2 throughout (-C target-cpu), so the default clones use it too and the build
+        // runs on no CPU without it.
+        println!("golden without AVX2: this build needs AVX2, so it has no portable clones");
+        return Ok(());
+    }
+    if !crate::has_avx2() {
+        println!("golden without AVX2: on this CPU, which has none");
+        return check(false);
+    }
+    if std::env::var_os(EMULATED).is_some() {
+        bail!("the emulated {CPU_WITHOUT_AVX2} CPU reports AVX2, so the portable clones would not run");
+    }
+    let exe = std::env::current_exe().context("finding this xtask binary")?;
+    println!("golden without AVX2: this xtask again, on an emulated {CPU_WITHOUT_AVX2} CPU (qemu-x86_64)");
+    let status = Command::new("qemu-x86_64")
+        .args(["-cpu", CPU_WITHOUT_AVX2])
+        .arg(&exe)
+        .args(["golden", "--without-avx2"])
+        .env(EMULATED, "1")
+        .status();
+    match status {
+        Ok(status) if status.success() => Ok(()),
+        Ok(status) => bail!("the golden files differ on a CPU without AVX2 (qemu-x86_64: {status})"),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => bail!(
+            "qemu-x86_64 not found: the golden check without AVX2 emulates such a CPU with it \
+             (Debian: apt-get install qemu-user)"
+        ),
+        Err(e) => Err(e).context("starting qemu-x86_64"),
+    }
 }

@@ -28,12 +28,14 @@ tasks:
            --lumen-seed: grow the lumen from this voxel instead of the largest air inside the body
   golden [--bless]      compare every stage's summary on the phantom presets with fixtures/golden
                         (--bless rewrites them: only for a change you understand)
+  golden --without-avx2 the same comparison on an x86-64 CPU without AVX2, emulated by qemu-x86_64
+                        (Debian: qemu-user) where this one has it: the hottest loops' portable clones
   fetch-data            download the real test scans (TotalSegmentator 2.18.0 sdist, sha256-checked)
                         into data/totalsegmentator/; does nothing when they are there and intact
   fuzz [--target NAME] [--seconds N]
                         the libFuzzer targets of fuzz/ (nifti, nrrd, metaimage, dicom, cache; needs
                         nightly and cargo-fuzz), each for N s (default 600), after rewriting fuzz/seeds/
-  test                  the test suite: cargo test --workspace, then golden
+  test                  the test suite: cargo test --workspace, then golden, then golden --without-avx2
   table1 [--out DIR]    the paper's Table 1 (coverage of fly-through and fly-over, antegrade /
                         retrograde / both) on three clinical phantoms, seeds 1-3, as Markdown and
                         JSON; also written to DIR/table1.{md,json} (default out/)
@@ -46,6 +48,7 @@ fn main() -> Result<()> {
     let (task, rest) = args.split_first().map(|(t, r)| (t.as_str(), r)).unwrap_or(("help", &[]));
     match task {
         "pipeline" => pipeline(rest),
+        "golden" if flag(rest, "--without-avx2") => goldens::check_without_avx2(),
         "golden" => goldens::check(flag(rest, "--bless")),
         "fetch-data" => fetch::run(),
         "fuzz" => fuzz::run(option(rest, "--target")?, option(rest, "--seconds")?),
@@ -168,5 +171,15 @@ fn test() -> Result<()> {
     if !status.success() {
         bail!("cargo test failed");
     }
-    goldens::check(false)
+    goldens::check(false)?;
+    goldens::check_without_avx2()
+}
+
+/// Whether this CPU has AVX2, as the dispatch of the hottest loops (render's traversals, coverage's
+/// scans) detects it.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
 }
