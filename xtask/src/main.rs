@@ -46,6 +46,11 @@ tasks:
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (task, rest) = args.split_first().map(|(t, r)| (t.as_str(), r)).unwrap_or(("help", &[]));
+    if flag(rest, "--help") || flag(rest, "-h") {
+        eprint!("{HELP}");
+        return Ok(());
+    }
+    check_args(task, rest)?;
     match task {
         "pipeline" => pipeline(rest),
         "golden" if flag(rest, "--without-avx2") => goldens::check_without_avx2(),
@@ -61,6 +66,38 @@ fn main() -> Result<()> {
         }
         other => bail!("unknown task `{other}`\n\n{HELP}"),
     }
+}
+
+/// The flags and the options (those that take a value) each task accepts; `None` for no task.
+fn accepted(task: &str) -> Option<(&'static [&'static str], &'static [&'static str])> {
+    Some(match task {
+        "pipeline" => (&[], &["--phantom", "--seed", "--input", "--lumen-seed", "--out"]),
+        "golden" => (&["--bless", "--without-avx2"], &[]),
+        "fuzz" => (&[], &["--target", "--seconds"]),
+        "bench" => (&["--quick"], &[]),
+        "table1" => (&[], &["--out"]),
+        "fetch-data" | "test" | "help" => (&[], &[]),
+        _ => return None,
+    })
+}
+
+/// Refuses an argument the task does not know: a misspelt `--quick` would otherwise start a
+/// quarter-hour bench, and a stray `--help` the task itself.
+fn check_args(task: &str, args: &[String]) -> Result<()> {
+    // An unknown task is refused as such by `main`.
+    let Some((flags, options)) = accepted(task) else { return Ok(()) };
+    let mut rest = args.iter();
+    while let Some(arg) = rest.next() {
+        if options.contains(&arg.as_str()) {
+            rest.next();
+        } else if !flags.contains(&arg.as_str()) {
+            bail!("`cargo xtask {task}` takes no argument `{arg}`\n\n{HELP}");
+        }
+    }
+    if task == "golden" && flag(args, "--bless") && flag(args, "--without-avx2") {
+        bail!("`cargo xtask golden --without-avx2` only compares: bless on this CPU, without it");
+    }
+    Ok(())
 }
 
 fn flag(args: &[String], name: &str) -> bool {
@@ -182,4 +219,29 @@ fn has_avx2() -> bool {
     return std::arch::is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
     return false;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_args;
+
+    fn args(list: &[&str]) -> Vec<String> {
+        list.iter().map(|a| (*a).to_owned()).collect()
+    }
+
+    #[test]
+    fn known_arguments_pass() -> anyhow::Result<()> {
+        check_args("bench", &args(&["--quick"]))?;
+        check_args("pipeline", &args(&["--phantom", "clinical", "--out", "/tmp/x"]))?;
+        // An option's value is never taken for an argument, even when it looks like one.
+        check_args("table1", &args(&["--out", "--quick"]))
+    }
+
+    #[test]
+    fn unknown_arguments_are_refused_by_name() {
+        let error = check_args("bench", &args(&["--quik"])).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(error.contains("`cargo xtask bench` takes no argument `--quik`"), "{error}");
+        assert!(check_args("test", &args(&["--bless"])).is_err());
+        assert!(check_args("golden", &args(&["--bless", "--without-avx2"])).is_err());
+    }
 }
