@@ -118,9 +118,10 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     rows.extend(pipeline_rows(&volume_path)?);
     let pipeline_peak = peak_memory_mib();
     rows.push(rays);
-    // Best of two even with --quick: one timing per size let a single slow run of the largest size
-    // turn a linear stage "super-linear" (the marching cubes' exponent read 0.99, 1.10 and 1.22 in
-    // three quick runs of the same code), for some 10 s more.
+    // Best of two even with --quick, for some 10 s more: the faster of two timings per size can only be
+    // nearer the quiet time. The noise stays large either way (the marching cubes' exponent against
+    // triangles read 1.10-1.32 with one timing in three quick runs, 0.93-1.28 with two in seven;
+    // docs/performance.md).
     let scaling = scaling_study(if quick { 2 } else { REPEAT })?;
     let process_peak = bench_stages_peak.zip(peak_memory_mib()).map(|(a, b)| a.max(b));
     let table = table(&rows, pipeline_peak, process_peak) + &scaling_table(&scaling);

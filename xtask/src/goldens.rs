@@ -103,7 +103,7 @@ const EMULATED: &str = "FLYOVER_XTASK_EMULATED_CPU";
 /// operations in the same order, so the summaries must be the blessed ones, whose hashes of the seen
 /// samples and of the ID buffers' triangles catch one differing bit. On a CPU without AVX2 this is
 /// [`check`] itself; on one with it, this binary runs again under qemu's user mode emulating
-/// [`CPU_WITHOUT_AVX2`] (2.7 minutes on 2 cores here).
+/// [`CPU_WITHOUT_AVX2`] (about 2.5 minutes on 2 cores here).
 pub(crate) fn check_without_avx2() -> Result<()> {
     if !cfg!(target_arch = "x86_64") {
         println!("golden without AVX2: not an x86-64 build, so there are no AVX2 clones");

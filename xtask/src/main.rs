@@ -223,7 +223,7 @@ fn has_avx2() -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::check_args;
+    use super::{HELP, accepted, check_args};
 
     fn args(list: &[&str]) -> Vec<String> {
         list.iter().map(|a| (*a).to_owned()).collect()
@@ -235,6 +235,20 @@ mod tests {
         check_args("pipeline", &args(&["--phantom", "clinical", "--out", "/tmp/x"]))?;
         // An option's value is never taken for an argument, even when it looks like one.
         check_args("table1", &args(&["--out", "--quick"]))
+    }
+
+    /// What `check_args` accepts and what the help promises are written apart: each name it accepts must
+    /// be in the help line of its task.
+    #[test]
+    fn every_accepted_argument_is_in_the_help() {
+        for task in ["pipeline", "golden", "fetch-data", "fuzz", "test", "table1", "bench", "help"] {
+            let (flags, options) = accepted(task).unwrap_or_default();
+            let lines: Vec<&str> = HELP.lines().filter(|l| l.trim_start().starts_with(task)).collect();
+            assert!(!lines.is_empty() || task == "help", "no help line for `{task}`");
+            for name in flags.iter().chain(options) {
+                assert!(lines.iter().any(|l| l.contains(name)), "`{task} {name}` is not in the help");
+            }
+        }
     }
 
     #[test]
